@@ -72,8 +72,8 @@ def main(argv=None):
     for label, drop in (("all measurements", 0.0), ("5% missing", 0.05)):
         Z = truth + rng.normal(scale=2.0, size=truth.shape)
         Z[rng.random(args.steps) < drop] = np.nan
-        t_fast, fast = best_time(lambda: kalman.filter(Z, F, H, Q, R, x0, P0).x, args.repeat)
-        t_loop, loop = best_time(lambda: kalman.filter(Z, F, H, Q, R, x0, P0, steady_rtol=0).x, args.repeat)
+        t_fast, fast = best_time(lambda: kalman.batch_filter(Z, F, H, Q, R, x0, P0).x, args.repeat)
+        t_loop, loop = best_time(lambda: kalman.batch_filter(Z, F, H, Q, R, x0, P0, steady_rtol=0).x, args.repeat)
         t_fp, fp = best_time(lambda: run_filterpy(Z, F, H, Q, R, x0, P0), max(1, args.repeat - 1))
         t_cv, cv = best_time(lambda: run_opencv(Z, F, H, Q, R, x0, P0), args.repeat)
         scale = np.abs(fp).max()
@@ -112,12 +112,12 @@ def rows(quick: bool = False, steps: int | None = None, repeat: int | None = Non
     for label, drop in (("all measurements", 0.0), ("5% missing", 0.05)):
         Z = truth + rng.normal(scale=2.0, size=truth.shape)
         Z[rng.random(steps) < drop] = np.nan
-        contenders = {"batch": lambda Z=Z: kalman.filter(Z, F, H_, Q, R, x0, P0).x,
-                      "plain": lambda Z=Z: kalman.filter(Z, F, H_, Q, R, x0, P0, steady_rtol=0).x,
+        contenders = {"batch": lambda Z=Z: kalman.batch_filter(Z, F, H_, Q, R, x0, P0).x,
+                      "plain": lambda Z=Z: kalman.batch_filter(Z, F, H_, Q, R, x0, P0, steady_rtol=0).x,
                       "filterpy": lambda Z=Z: run_filterpy(Z, F, H_, Q, R, x0, P0),
                       "cv2": lambda Z=Z: run_opencv(Z, F, H_, Q, R, x0, P0)}
         short = Z[:1000]  # warm-up
-        kalman.filter(short, F, H_, Q, R, x0, P0), kalman.filter(short, F, H_, Q, R, x0, P0, steady_rtol=0)
+        kalman.batch_filter(short, F, H_, Q, R, x0, P0), kalman.batch_filter(short, F, H_, Q, R, x0, P0, steady_rtol=0)
         run_filterpy(short, F, H_, Q, R, x0, P0), run_opencv(short, F, H_, Q, R, x0, P0)
         timings, states = H.race(contenders, repeat=repeat, warmup=0)
         scale = np.abs(states["filterpy"]).max()

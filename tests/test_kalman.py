@@ -127,7 +127,7 @@ def test_notes_example_batch_filter_and_class_agree_with_the_step_functions():
     F, H, _, _ = kalman.constant_velocity_model(1)
     np.testing.assert_array_equal(F, kalman.NOTES_F)
     np.testing.assert_array_equal(H, kalman.NOTES_H)
-    result = kalman.filter(NOTES_MEASUREMENTS, F, H, 0.1 * np.eye(2), 0.5, [0, 0], np.eye(2))
+    result = kalman.batch_filter(NOTES_MEASUREMENTS, F, H, 0.1 * np.eye(2), 0.5, [0, 0], np.eye(2))
     np.testing.assert_allclose(result.x, states, atol=1e-12)
     np.testing.assert_allclose(result.P, covariances, atol=1e-12)
     kf = kalman.KalmanFilter(F, H, 0.1 * np.eye(2), [[0.5]], [0, 0], np.eye(2))
@@ -144,7 +144,7 @@ def test_batch_filter_equals_filterpy_and_opencv_on_random_systems(n, m, seed):
     rng = np.random.default_rng(seed)
     F, H, Q, R, x0, P0 = random_stable_system(rng, n, m)
     _, Z = simulate(rng, F, H, Q, R, x0, P0, 300)
-    result = kalman.filter(Z, F, H, Q, R, x0, P0)
+    result = kalman.batch_filter(Z, F, H, Q, R, x0, P0)
     fp = filterpy_filter(Z, F, H, Q, R, x0, P0)
     for ours, theirs in [(result.x, fp["x"]), (result.P, fp["P"]), (result.x_pred, fp["x_pred"]),
                          (result.P_pred, fp["P_pred"]), (result.innovation, fp["y"]), (result.S, fp["S"])]:
@@ -163,8 +163,8 @@ def test_missing_measurements_none_and_nan_match_filterpy(seed):
     missing[50:70] = True  # a long gap, like an occlusion
     as_list = [None if gone else z for z, gone in zip(Z, missing)]
     as_nan = np.where(missing[:, None], np.nan, Z)
-    with_none = kalman.filter(as_list, F, H, Q, R, x0, P0)
-    with_nan = kalman.filter(as_nan, F, H, Q, R, x0, P0)
+    with_none = kalman.batch_filter(as_list, F, H, Q, R, x0, P0)
+    with_nan = kalman.batch_filter(as_nan, F, H, Q, R, x0, P0)
     fp = filterpy_filter(as_list, F, H, Q, R, x0, P0)
     np.testing.assert_allclose(with_none.x, with_nan.x, rtol=0, atol=1e-13)
     np.testing.assert_allclose(with_nan.x, fp["x"], rtol=1e-9, atol=1e-9)
@@ -183,8 +183,8 @@ def test_steady_state_shortcut_matches_the_plain_loop_and_filterpy(dim, q, r):
     Z = rng.normal(scale=3, size=(T, dim)).cumsum(axis=0)
     Z[rng.random(T) < 0.02] = np.nan
     x0, P0 = np.zeros(2 * dim), 100 * np.eye(2 * dim)
-    fast = kalman.filter(Z, F, H, Q, R, x0, P0)
-    plain = kalman.filter(Z, F, H, Q, R, x0, P0, steady_rtol=0)
+    fast = kalman.batch_filter(Z, F, H, Q, R, x0, P0)
+    plain = kalman.batch_filter(Z, F, H, Q, R, x0, P0, steady_rtol=0)
     scale = np.abs(plain.x).max()
     np.testing.assert_allclose(fast.x, plain.x, rtol=0, atol=1e-11 * scale)
     np.testing.assert_allclose(fast.P, plain.P, rtol=1e-12, atol=1e-12)
@@ -198,7 +198,7 @@ def test_kalman_filter_class_steps_equal_the_batch_filter_and_filterpy():
     F, H, Q, R, x0, P0 = random_stable_system(rng, 3, 2)
     _, Z = simulate(rng, F, H, Q, R, x0, P0, 40)
     kf = kalman.KalmanFilter(F, H, Q, R, x0, P0)
-    batch = kalman.filter(Z, F, H, Q, R, x0, P0)
+    batch = kalman.batch_filter(Z, F, H, Q, R, x0, P0)
     f = FilterpyKF(dim_x=3, dim_z=2)
     f.F, f.H, f.Q, f.R, f.x, f.P = F, H, Q, R, x0.copy(), P0.copy()
     for k, z in enumerate(Z):
@@ -228,7 +228,7 @@ def test_joseph_form_keeps_covariance_symmetric_where_the_simple_form_drifts():
     F, H, Q, _ = kalman.constant_velocity_model(2, 1.0, process_var=1e-6)
     R = 1e-12 * np.eye(2)
     rng = np.random.default_rng(32)
-    result = kalman.filter(rng.normal(size=(200, 2)).cumsum(axis=0), F, H, Q, R, np.zeros(4), 1e6 * np.eye(4))
+    result = kalman.batch_filter(rng.normal(size=(200, 2)).cumsum(axis=0), F, H, Q, R, np.zeros(4), 1e6 * np.eye(4))
     asymmetry = np.abs(result.P - np.swapaxes(result.P, 1, 2)).max()
     assert asymmetry < 1e-12
     assert np.linalg.eigvalsh(result.P).min() > -1e-9
@@ -241,7 +241,7 @@ def test_rts_smoother_equals_filterpy(n, m, seed):
     rng = np.random.default_rng(seed)
     F, H, Q, R, x0, P0 = random_stable_system(rng, n, m)
     _, Z = simulate(rng, F, H, Q, R, x0, P0, 120)
-    result = kalman.filter(Z, F, H, Q, R, x0, P0)
+    result = kalman.batch_filter(Z, F, H, Q, R, x0, P0)
     xs, Ps = kalman.rts_smoother(result.x, result.P, F, Q)
     fx, fP, _, _ = filterpy_rts(result.x.copy(), result.P.copy(), np.array([F] * 120), np.array([Q] * 120))
     np.testing.assert_allclose(xs, fx, rtol=1e-9, atol=1e-9)
@@ -252,7 +252,7 @@ def test_rts_smoother_reduces_error_on_simulated_truth():
     rng = np.random.default_rng(43)
     F, H, Q, R = kalman.constant_velocity_model(2, 1.0, process_var=0.05, measurement_var=4.0)
     truth, Z = simulate(rng, F, H, Q, R, np.zeros(4), np.eye(4), 400)
-    result = kalman.filter(Z, F, H, Q, R, np.zeros(4), np.eye(4))
+    result = kalman.batch_filter(Z, F, H, Q, R, np.zeros(4), np.eye(4))
     xs, _ = kalman.rts_smoother(result.x, result.P, F, Q)
     raw = kalman.rmse(Z, truth[:, :2])
     filtered = kalman.rmse(result.x[:, :2], truth[:, :2])
@@ -288,7 +288,7 @@ def test_nees_and_nis_are_consistent_for_the_true_model_and_not_for_a_mistuned_o
     for _ in range(runs):
         truth, Z = simulate(rng, F, H, Q, R, np.zeros(2), np.eye(2), T)
         for name, q_scale in (("true", 1.0), ("overconfident", 0.01)):
-            result = kalman.filter(Z, F, H, q_scale * Q, R, np.zeros(2), np.eye(2))
+            result = kalman.batch_filter(Z, F, H, q_scale * Q, R, np.zeros(2), np.eye(2))
             averages[name].append((kalman.nees(truth, result.x, result.P), kalman.nis(result.innovation, result.S)))
     for name, inside in (("true", True), ("overconfident", False)):
         nees = np.array([a for a, _ in averages[name]]).mean(axis=0)  # (T,) averaged over runs
@@ -331,7 +331,7 @@ def test_track_gates_out_a_false_detection_and_coasts_through_a_gap():
     candidates[25] = np.array([[200.0, 10.0]])  # only a false detection
     for t in range(30, 36):
         candidates[t] = None  # occluded
-    result = kalman.track(candidates, F, H, Q, R, np.array([10.0, 50.0, 0.0, 0.0]), np.diag([4.0, 4.0, 25.0, 25.0]))
+    result = kalman.gated_track(candidates, F, H, Q, R, np.array([10.0, 50.0, 0.0, 0.0]), np.diag([4.0, 4.0, 25.0, 25.0]))
     np.testing.assert_array_equal(result.z[20], candidates[20][1])
     assert np.all(np.isnan(result.z[25])) and np.all(np.isnan(result.z[30:36]))
     gap_error = np.hypot(*(result.x[30:36, :2] - truth[30:36]).T)
@@ -367,7 +367,7 @@ def field_track():
     for t, boxes in enumerate(detections):
         if len(boxes):
             largest[t] = differencing.box_centers(boxes)[np.argmax(boxes[:, 2] * boxes[:, 3])]
-    tracks = {gate: kalman.track(candidates, F, H, Q, R, x0, P0, gate_probability=gate) for gate in (0.99, None)}
+    tracks = {gate: kalman.gated_track(candidates, F, H, Q, R, x0, P0, gate_probability=gate) for gate in (0.99, None)}
     return scene, largest, tracks, (F, Q)
 
 
@@ -419,11 +419,11 @@ def test_shape_errors_name_the_matrix_and_the_expected_shape():
     with pytest.raises(ValueError, match=r"z must have shape \(2,\) \(m = 2 from H\)"):
         kalman.update(x, P, np.zeros(3), H, R)
     with pytest.raises(ValueError, match=r"measurements must have shape \(T, 2\)"):
-        kalman.filter(np.zeros((5, 3)), F, H, Q, R, x, P)
+        kalman.batch_filter(np.zeros((5, 3)), F, H, Q, R, x, P)
     with pytest.raises(ValueError, match=r"measurements\[1\] must have shape \(2,\)"):
-        kalman.filter([np.zeros(2), np.zeros(3)], F, H, Q, R, x, P)
+        kalman.batch_filter([np.zeros(2), np.zeros(3)], F, H, Q, R, x, P)
     with pytest.raises(ValueError, match=r"measurements\[2\] is partly NaN"):
-        kalman.filter(np.array([[0, 0], [1, 1], [np.nan, 2.0]]), F, H, Q, R, x, P)
+        kalman.batch_filter(np.array([[0, 0], [1, 1], [np.nan, 2.0]]), F, H, Q, R, x, P)
     with pytest.raises(ValueError, match=r"P must have shape \(10, 4, 4\)"):
         kalman.rts_smoother(np.zeros((10, 4)), np.zeros((9, 4, 4)), F, Q)
 
@@ -443,9 +443,9 @@ def test_type_and_value_errors_name_the_argument():
     with pytest.raises(ValueError, match=r"dt must be > 0"):
         kalman.discrete_white_noise(0.0)
     with pytest.raises(ValueError, match=r"steady_rtol must be a number >= 0"):
-        kalman.filter([1.0], F, H, Q, R, [0, 0], np.eye(2), steady_rtol=-1)
+        kalman.batch_filter([1.0], F, H, Q, R, [0, 0], np.eye(2), steady_rtol=-1)
     with pytest.raises(ValueError, match=r"measurements must not be empty"):
-        kalman.filter([], F, H, Q, R, [0, 0], np.eye(2))
+        kalman.batch_filter([], F, H, Q, R, [0, 0], np.eye(2))
     with pytest.raises(ValueError, match=r"probability must be < 1"):
         kalman.gate_threshold(2, 1.0)
 

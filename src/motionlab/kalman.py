@@ -55,8 +55,8 @@ __all__ = [
     "KalmanFilter",
     "FilterResult",
     "Model",
-    "filter",
-    "track",
+    "batch_filter",
+    "gated_track",
     "rts_smoother",
     "constant_velocity_model",
     "discrete_white_noise",
@@ -408,7 +408,7 @@ def _measurements(measurements, m: int) -> np.ndarray:
     return Z
 
 
-def filter(measurements, F, H, Q, R, x0, P0, *, steady_rtol: float = 1e-14) -> FilterResult:  # noqa: A001
+def batch_filter(measurements, F, H, Q, R, x0, P0, *, steady_rtol: float = 1e-14) -> FilterResult:
     """Run the Kalman filter over a whole sequence of measurements.
 
     Each step predicts with ``F, Q`` and, if there is a measurement, updates with
@@ -601,7 +601,7 @@ class KalmanFilter:
 
     def filter(self, measurements) -> FilterResult:
         """Run :func:`filter` from the current belief and keep its last belief."""
-        result = filter(measurements, self.F, self.H, self.Q, self.R, self.x, self.P)
+        result = batch_filter(measurements, self.F, self.H, self.Q, self.R, self.x, self.P)
         self.x, self.P = result.x[-1].copy(), result.P[-1].copy()
         return result
 
@@ -651,7 +651,7 @@ def gate_threshold(dof: int, probability: float = 0.99) -> float:
     return float(stats.chi2.ppf(probability, dof))
 
 
-def track(candidates, F, H, Q, R, x0, P0, *, gate_probability: float | None = 0.99) -> FilterResult:
+def gated_track(candidates, F, H, Q, R, x0, P0, *, gate_probability: float | None = 0.99) -> FilterResult:
     """Follow one object through per-frame candidate measurements (detections).
 
     At every frame the filter predicts; among the frame's candidates inside the gate
@@ -693,7 +693,7 @@ def track(candidates, F, H, Q, R, x0, P0, *, gate_probability: float | None = 0.
         kf.update(chosen[-1])
     if not chosen:
         raise ValueError("candidates must not be empty")
-    return filter(chosen, F, H, Q, R, x0, P0)
+    return batch_filter(chosen, F, H, Q, R, x0, P0)
 
 
 # --------------------------------------------------------------------------- smoothing

@@ -181,7 +181,7 @@ def kalman_smooth(path: np.ndarray, *, process_var: float = 0.01, measurement_va
     out = np.empty_like(path)
     for j in range(path.shape[1]):
         z = path[:, j:j + 1]
-        result = kalman.filter(z, F, H, Q, R, np.array([z[0, 0], 0.0]), np.diag([measurement_var, 1.0]))
+        result = kalman.batch_filter(z, F, H, Q, R, np.array([z[0, 0], 0.0]), np.diag([measurement_var, 1.0]))
         if offline:
             xs, _ = kalman.rts_smoother(result.x, result.P, F, Q)
             out[:, j] = xs[:, 0]
