@@ -173,3 +173,88 @@ def test_to_gray_check_passes_opencvs_fixed_point_rounding():
 def test_to_gray_check_rejects_typical_mistakes(wrong, hint):
     with pytest.raises(AssertionError, match=hint):
         checks.to_gray(wrong)
+
+
+# --------------------------------------------------------------------------- what the student is shown
+
+def _upstream_reference(x):
+    return x * 2.0
+
+
+def _upstream_wrong(x):
+    return x * 3.0
+
+
+def _downstream_reference(x):
+    return _upstream_reference(x) + 1.0
+
+
+def _downstream_student_source():
+    """A student's downstream function that calls their own (wrong) upstream one by name."""
+    namespace = {"upstream": _upstream_wrong}
+    exec("def downstream(x):\n    return upstream(x) + 1.0\n", namespace)
+    return namespace["downstream"]
+
+
+def test_stand_ins_keep_an_earlier_mistake_out_of_a_later_check(capsys):
+    downstream = _downstream_student_source()
+    with pytest.raises(AssertionError, match="values differ"):
+        run_check("downstream", downstream, _downstream_reference, CASES)
+    assert run_check("downstream", downstream, _downstream_reference, CASES,
+                     stand_ins={"upstream": _upstream_reference}) == 2
+    assert capsys.readouterr().out.endswith("downstream: 2 cases passed\n")
+    # The student's own namespace is not touched: their upstream is still theirs.
+    assert downstream.__globals__["upstream"] is _upstream_wrong
+
+
+def test_stand_ins_do_not_hide_a_mistake_of_the_function_itself():
+    namespace = {"upstream": _upstream_wrong}
+    exec("def downstream(x):\n    return upstream(x) - 1.0\n", namespace)
+    with pytest.raises(AssertionError, match="values differ"):
+        run_check("downstream", namespace["downstream"], _downstream_reference, CASES,
+                  stand_ins={"upstream": _upstream_reference})
+
+
+def test_not_implemented_names_the_unfinished_function_that_raised():
+    namespace = {}
+    exec("def upstream(x):\n    raise NotImplementedError()\n"
+         "def downstream(x):\n    return upstream(x) + 1.0\n", namespace)
+    with pytest.raises(AssertionError, match=r"downstream: not implemented yet: your downstream calls upstream, "
+                                             r"which still raises NotImplementedError"):
+        run_check("downstream", namespace["downstream"], _downstream_reference, CASES)
+    with pytest.raises(AssertionError, match=r"upstream: not implemented yet\. Replace"):
+        run_check("upstream", namespace["upstream"], _upstream_reference, CASES)
+
+
+def test_a_failing_check_shows_no_frames_of_the_check_machinery():
+    import traceback
+
+    with pytest.raises(AssertionError) as failure:
+        checks.to_gray(lambda image: image[..., 0])
+    frames = traceback.extract_tb(failure.value.__traceback__)
+    files = [frame.filename for frame in frames]
+    # This test's frame, then the one wrapper that re-raises; no run_check, no unit module, no case inputs.
+    assert len(frames) == 2, files
+    assert frames[1].name == "run" and frames[1].filename.endswith("_core.py")
+    assert str(failure.value).startswith("to_gray: case ")
+
+
+def test_every_exported_check_is_presented():
+    from motionlab.checks import _core
+
+    for name in dir(checks):
+        obj = getattr(checks, name)
+        if callable(obj) and getattr(obj, "__module__", "").startswith("motionlab.checks.") \
+                and not name.startswith("_") and name not in ("Case", "CheckFailure", "run_check"):
+            assert obj.__code__ is _core.presented(lambda: None).__code__, name
+
+
+def test_the_time_limit_message_is_the_one_the_grader_matches():
+    import re
+
+    from motionlab.checks._core import TIME_LIMIT, TIME_LIMIT_PATTERN
+
+    assert re.search(TIME_LIMIT_PATTERN, TIME_LIMIT.format(label="x", seconds=0.5))
+    with pytest.raises(AssertionError) as failure:
+        run_check("hang", lambda x: time.sleep(5), _reference_double, CASES, timeout=0.2)
+    assert re.search(TIME_LIMIT_PATTERN, str(failure.value))

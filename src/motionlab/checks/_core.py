@@ -19,6 +19,7 @@ Unit modules write checks like this::
 from __future__ import annotations
 
 import copy
+import functools
 import importlib
 import inspect
 import signal
@@ -38,6 +39,10 @@ __all__ = [
     "compare_tuple_of_arrays",
     "describe",
     "NOT_IMPLEMENTED",
+    "TIME_LIMIT",
+    "TIME_LIMIT_PATTERN",
+    "presented",
+    "close",
     "hint_transposed",
     "hint_negated",
     "hint_swapped_pair",
@@ -46,6 +51,10 @@ __all__ = [
 
 NOT_IMPLEMENTED = "not implemented yet"
 DEFAULT_TIMEOUT = 10.0
+# The time-limit message, written once: the grader reads a check that ran out of time as a
+# timeout rather than a wrong answer by matching TIME_LIMIT_PATTERN.
+TIME_LIMIT = "case '{label}' took longer than {seconds:g} s and was stopped"
+TIME_LIMIT_PATTERN = r"took longer than [\d.]+ s and was stopped"
 
 
 class CheckFailure(AssertionError):
@@ -290,7 +299,64 @@ def _call_watched(student: Callable, args, kwargs, forbidden: _Forbidden, timeou
 # --------------------------------------------------------------------------- the runner
 
 def _fail(name: str, message: str):
+    __tracebackhide__ = True  # noqa: F841
     raise CheckFailure(f"{name}: {message}") from None
+
+
+def _with_stand_ins(student: Callable, stand_ins: dict[str, Callable]) -> Callable:
+    """The student's function with some global names bound to other functions.
+
+    The copy shares the student's code, defaults and closure; only the global namespace it
+    looks names up in differs (a shallow copy of the notebook's, with the stand-ins on top).
+    """
+    if not isinstance(student, types.FunctionType):
+        return student
+    namespace = dict(student.__globals__)
+    namespace.update(stand_ins)
+    copy_ = types.FunctionType(student.__code__, namespace, student.__name__, student.__defaults__,
+                               student.__closure__)
+    copy_.__kwdefaults__ = student.__kwdefaults__
+    copy_.__wrapped__ = student
+    return copy_
+
+
+def _raising_function(error: BaseException) -> str | None:
+    """The name of the function whose frame raised ``error`` (the innermost one)."""
+    tb = error.__traceback__
+    name = None
+    while tb is not None:
+        name = tb.tb_frame.f_code.co_name
+        tb = tb.tb_next
+    return name
+
+
+def _not_implemented_message(name: str, error: NotImplementedError) -> str:
+    raised_in = _raising_function(error)
+    if raised_in and raised_in != name and not raised_in.startswith("<"):
+        return (f"{NOT_IMPLEMENTED}: your {name} calls {raised_in}, which still raises "
+                f"NotImplementedError. Finish {raised_in} (and its check) first, then run this "
+                f"check again.")
+    return (f"{NOT_IMPLEMENTED}. Replace `raise NotImplementedError()` with your code, "
+            f"run that cell, then run this check again.")
+
+
+def presented(check: Callable) -> Callable:
+    """``check`` as the student calls it: a failure shows the message, not our internals.
+
+    The failure is raised again from this wrapper's frame with the check's own frames cut
+    from its traceback, and this frame carries ``__tracebackhide__``, which IPython honours:
+    the student sees their cell, then ``CheckFailure: <exercise>: <case and message>``.
+    """
+
+    @functools.wraps(check)
+    def run(*args, **kwargs):
+        __tracebackhide__ = True  # noqa: F841
+        try:
+            return check(*args, **kwargs)
+        except CheckFailure as failure:
+            raise failure.with_traceback(None) from None
+
+    return run
 
 
 def _inputs_changed(before, after) -> str | None:
@@ -311,6 +377,7 @@ def run_check(
     hints: Sequence[Callable] = (),
     forbidden: Sequence[str] = (),
     timeout: float = DEFAULT_TIMEOUT,
+    stand_ins: dict[str, Callable] | None = None,
 ) -> "CasesPassed":
     """Run ``student`` on every case and compare it with ``reference``.
 
@@ -334,6 +401,10 @@ def run_check(
         (``"cv2.absdiff"``, ``"scipy.ndimage"``). Calling one fails the check.
     timeout : float
         Seconds the student's function may take per case before the check stops it.
+    stand_ins : dict of str to callable, optional
+        Earlier exercises that the student's function calls by name, mapped to the course's
+        reference versions. While the check runs, those names resolve to the references, so a
+        mistake in an earlier exercise is reported by that exercise's check, not blamed here.
 
     Returns
     -------
@@ -349,22 +420,24 @@ def run_check(
     if not callable(student):
         _fail(name, f"expected a function, got {describe(student)}. Pass the function itself: "
                     f"checks.{name}({name}), without calling it.")
+    __tracebackhide__ = True  # noqa: F841 - IPython hides this frame from the student
     compare = compare or compare_arrays()
     watched = _Forbidden(list(forbidden))
+    if stand_ins:
+        student = _with_stand_ins(student, stand_ins)
     for case in cases:
         args, kwargs = case.copy_inputs()
         before = copy.deepcopy(args)
         try:
             actual = _call_watched(student, args, kwargs, watched, timeout)
-        except NotImplementedError:
-            _fail(name, f"{NOT_IMPLEMENTED}. Replace `raise NotImplementedError()` with your code, "
-                        f"run that cell, then run this check again.")
+        except NotImplementedError as error:
+            _fail(name, _not_implemented_message(name, error))
         except _ShortcutUsed as used:
             _fail(name, f"your function calls {used.name}, which this exercise asks you to write "
                         f"yourself. Implement it with NumPy instead (case '{case.label}').")
         except _TimeLimit:
-            _fail(name, f"case '{case.label}' took longer than {timeout:g} s and was stopped. "
-                        f"Look for a loop that never ends, or a per-pixel loop over a large image.")
+            _fail(name, TIME_LIMIT.format(label=case.label, seconds=timeout)
+                  + ". Look for a loop that never ends, or a per-pixel loop over a large image.")
         except Exception as error:  # noqa: BLE001 - any student error becomes a message
             _fail(name, f"case '{case.label}' raised {type(error).__name__}: {error}")
         ref_args, ref_kwargs = case.copy_inputs()
@@ -391,15 +464,25 @@ def run_check(
 
 # --------------------------------------------------------------------------- common hints
 
-def _close(a, b, atol=1e-6) -> bool:
-    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
-    return a.shape == b.shape and a.size > 0 and bool(np.allclose(a, b, atol=atol, equal_nan=True))
+def close(a, b, atol=1e-6, rtol=0.0) -> bool:
+    """Whether two array-likes have one shape, are not empty, and agree (NaN equal to NaN).
+
+    Tuples and lists on both sides are compared item by item.
+    """
+    if isinstance(a, (tuple, list)) and isinstance(b, (tuple, list)):
+        return len(a) == len(b) and all(close(x, y, atol, rtol) for x, y in zip(a, b))
+    try:
+        a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    except (TypeError, ValueError):
+        return False
+    return a.shape == b.shape and a.size > 0 and bool(np.allclose(a, b, atol=atol, rtol=rtol, equal_nan=True))
+
 
 
 def hint_transposed(actual, expected, case):
     """Rows and columns (y and x) swapped."""
     if isinstance(actual, np.ndarray) and actual.ndim == 2:
-        if _close(actual.T, expected) and not _close(actual, expected):
+        if close(actual.T, expected) and not close(actual, expected):
             return ("your result is the transpose of the expected one: rows are y and columns are x, "
                     "so an image is indexed image[y, x] (row first).")
     return None
@@ -407,7 +490,7 @@ def hint_transposed(actual, expected, case):
 
 def hint_negated(actual, expected, case):
     """A sign error."""
-    if isinstance(actual, np.ndarray) and _close(-actual, expected) and not _close(actual, expected):
+    if isinstance(actual, np.ndarray) and close(-actual, expected) and not close(actual, expected):
         return "your result has the opposite sign everywhere: check the order of a subtraction or the sign of a term."
     return None
 
@@ -415,7 +498,7 @@ def hint_negated(actual, expected, case):
 def hint_swapped_pair(actual, expected, case):
     """(gx, gy) or (U, V) returned in the wrong order."""
     if isinstance(actual, (tuple, list)) and len(actual) == 2 and len(expected) == 2:
-        if _close(actual[0], expected[1]) and _close(actual[1], expected[0]):
+        if close(actual[0], expected[1]) and close(actual[1], expected[0]):
             return ("the two arrays come back in the wrong order: the first is along x (columns), "
                     "the second along y (rows).")
     return None

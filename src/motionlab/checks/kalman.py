@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._core import Case, compare_tuple_of_arrays, run_check
+from ._core import Case, close, compare_tuple_of_arrays, run_check
 
 __all__ = ["predict_state", "update_state", "kf_predict", "kf_update"]
 
@@ -29,8 +29,7 @@ def _spd(rng, n, scale=1.0):
 
 
 def _close(a, b) -> bool:
-    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
-    return a.shape == b.shape and bool(np.allclose(a, b, atol=1e-7, rtol=1e-7))
+    return close(a, b, atol=1e-7, rtol=1e-7)
 
 
 def _pair(actual):

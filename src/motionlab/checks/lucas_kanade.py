@@ -13,7 +13,7 @@ import importlib
 
 import numpy as np
 
-from ._core import Case, compare_arrays, compare_tuple_of_arrays, hint_swapped_pair, run_check
+from ._core import Case, close, compare_arrays, compare_tuple_of_arrays, hint_swapped_pair, run_check
 
 __all__ = ["compute_gradients", "extract_local_region", "solve_linear_system", "lucas_kanade_optical_flow"]
 
@@ -76,17 +76,12 @@ def _allowing_raised(compare):
     return wrapped
 
 
-def _close(a, b, atol=1e-6) -> bool:
-    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
-    return a.shape == b.shape and a.size > 0 and bool(np.allclose(a, b, atol=atol, equal_nan=True))
-
-
-def _pair_close(actual, expected, atol=1e-6) -> bool:
+def _pairclose(actual, expected, atol=1e-6) -> bool:
     return (isinstance(actual, (tuple, list)) and len(actual) == 2
-            and _close(actual[0], expected[0], atol) and _close(actual[1], expected[1], atol))
+            and close(actual[0], expected[0], atol) and close(actual[1], expected[1], atol))
 
 
-def _common_close(actual, target, atol=1e-6, min_share=0.5) -> bool:
+def _commonclose(actual, target, atol=1e-6, min_share=0.5) -> bool:
     """Whether (U, V) ``actual`` agrees with ``target`` on the pixels where both are finite
     (at least ``min_share`` of the target's finite pixels)."""
     if not isinstance(actual, (tuple, list)) or len(actual) != 2:
@@ -144,11 +139,11 @@ def _hint_gradient_scale(actual, expected, case):
             return (f"{name} is the expected gradient times {ratio:.4g}: the gradient has the wrong scale. "
                     f"Use central differences (I[x+1] - I[x-1]) / 2, in grey levels per pixel.{extra} "
                     "The scale matters: a gradient twice too large halves the flow.")
-    if all(_close(np.asarray(a)[1:-1, 1:-1], e[1:-1, 1:-1]) for a, e in zip(actual, expected)):
+    if all(close(np.asarray(a)[1:-1, 1:-1], e[1:-1, 1:-1]) for a, e in zip(actual, expected)):
         return None  # the interior is right: not a different operator
     sobel = _sobel(image)
     for factor in (1.0, 1 / 8):
-        if all(_close(np.asarray(a)[1:-1, 1:-1], factor * s[1:-1, 1:-1]) for a, s in zip(actual, sobel)):
+        if all(close(np.asarray(a)[1:-1, 1:-1], factor * s[1:-1, 1:-1]) for a, s in zip(actual, sobel)):
             scale = "" if factor == 1 else " divided by 8"
             return (f"you computed Sobel{scale}: that smooths across the derivative. This exercise's gradient "
                     "is the plain central difference (I[x+1] - I[x-1]) / 2.")
@@ -170,7 +165,7 @@ def _hint_forward_difference(actual, expected, case):
     fx[:, :-1] = image[:, 1:] - image[:, :-1]
     fy[:-1, :] = image[1:, :] - image[:-1, :]
     a = [np.asarray(v, dtype=np.float64) for v in actual]
-    if a[0].shape == image.shape and _close(a[0][:, :-1], fx[:, :-1]) and not _close(a[0], expected[0]):
+    if a[0].shape == image.shape and close(a[0][:, :-1], fx[:, :-1]) and not close(a[0], expected[0]):
         return ("you took forward differences I[x+1] - I[x]: they are centred half a pixel to the right. "
                 "Use central differences (I[x+1] - I[x-1]) / 2.")
     return None
@@ -179,7 +174,7 @@ def _hint_forward_difference(actual, expected, case):
 def _hint_uint8(actual, expected, case):
     image = case.args[0]
     if isinstance(image, np.ndarray) and image.dtype == np.uint8 and isinstance(actual, (tuple, list)):
-        if any(isinstance(a, np.ndarray) and a.dtype.kind in "ui" for a in actual) or not _pair_close(actual, expected):
+        if any(isinstance(a, np.ndarray) and a.dtype.kind in "ui" for a in actual) or not _pairclose(actual, expected):
             return ("with uint8 images, I[x+1] - I[x-1] wraps around (5 - 10 = 251): convert to float64 first "
                     "(image.astype(np.float64)).")
     return None
@@ -191,7 +186,7 @@ def _hint_gradient_border(actual, expected, case):
     a = [np.asarray(v, dtype=np.float64) for v in actual]
     if any(v.shape != e.shape or min(e.shape) < 3 for v, e in zip(a, expected)):
         return None
-    if all(_close(v[1:-1, 1:-1], e[1:-1, 1:-1]) for v, e in zip(a, expected)):
+    if all(close(v[1:-1, 1:-1], e[1:-1, 1:-1]) for v, e in zip(a, expected)):
         return ("the interior is right but the first/last column or row is not: there, use one-sided "
                 "differences (I[1] - I[0] and I[-1] - I[-2]), as np.gradient does; np.roll would wrap "
                 "around to the other side of the image.")
@@ -237,18 +232,18 @@ def _hint_region(actual, expected, case):
         return None
     image, x, y, w = case.args
     h = w // 2
-    if _close(actual, _region(image, x - h, x + h, y - h, y + h)) or _close(actual, image[x - h:x + h, y - h:y + h]):
+    if close(actual, _region(image, x - h, x + h, y - h, y + h)) or close(actual, image[x - h:x + h, y - h:y + h]):
         return ("this is the notes' slice as written, image[x - w//2 : x + w//2, y - w//2 : y + w//2], with two "
                 "mistakes: x and y are swapped (the first index of an image is the row, y) and the window is even "
                 "(a slice excludes its end, so it has w - 1 pixels and cannot be centred). Write "
                 "image[y - h : y + h + 1, x - h : x + h + 1] with h = window_size // 2.")
-    if _close(actual, _region(image, y - h, y + h, x - h, x + h)) or _close(actual, image[y - h:y + h, x - h:x + h]):
+    if close(actual, _region(image, y - h, y + h, x - h, x + h)) or close(actual, image[y - h:y + h, x - h:x + h]):
         return ("this is the notes' slice [y - w//2 : y + w//2]: it has w - 1 pixels (an even window), so it "
                 "cannot be centred. The end of a slice is excluded: end at y + w//2 + 1.")
-    if _close(actual, _region(image, x - h, x + h + 1, y - h, y + h + 1)) or _close(actual, _region(image, x - h, x + h, y - h, y + h)):
+    if close(actual, _region(image, x - h, x + h + 1, y - h, y + h + 1)) or close(actual, _region(image, x - h, x + h, y - h, y + h)):
         return ("x and y are swapped: the first index of an image is the row (y), the second the column (x); "
                 "write image[y - h : y + h + 1, x - h : x + h + 1].")
-    if _close(actual, _region(image, y, y + w, x, x + w)) or _close(actual, _region(image, y - w, y, x - w, x)):
+    if close(actual, _region(image, y, y + w, x, x + w)) or close(actual, _region(image, y - w, y, x - w, x)):
         return "the window is off-centre: it must run from y - h to y + h (h = window_size // 2), around the pixel."
     if actual.size == 0 or (actual.shape != expected.shape and (y - h < 0 or x - h < 0)):
         return ("at the border y - h (or x - h) is negative, and NumPy counts a negative start from the end of "
@@ -304,13 +299,13 @@ def _hint_no_guard(actual, expected, case):
 
 
 def _hint_solution_sign(actual, expected, case):
-    if isinstance(actual, np.ndarray) and _close(-actual, expected) and not _close(actual, expected):
+    if isinstance(actual, np.ndarray) and close(-actual, expected) and not close(actual, expected):
         return "your solution has the opposite sign: solve AᵀA d = Aᵀb with b as given (b already holds -It)."
     return None
 
 
 def _hint_solution_swapped(actual, expected, case):
-    if isinstance(actual, np.ndarray) and actual.shape == (2,) and _close(actual[::-1], expected) and not _close(actual, expected):
+    if isinstance(actual, np.ndarray) and actual.shape == (2,) and close(actual[::-1], expected) and not close(actual, expected):
         return "u and v are swapped: the first column of A is Ix (along x), so the first unknown is u."
     return None
 
@@ -384,7 +379,7 @@ def _hint_flow_index_error(actual, expected, case):
 def _hint_flow_transposed(actual, expected, case):
     if isinstance(actual, (tuple, list)) and len(actual) == 2:
         a = [np.asarray(v, dtype=np.float64) for v in actual]
-        if all(v.shape == e.shape for v, e in zip(a, expected)) and _close(a[0].T, expected[0]) and _close(a[1].T, expected[1]):
+        if all(v.shape == e.shape for v, e in zip(a, expected)) and close(a[0].T, expected[0]) and close(a[1].T, expected[1]):
             return ("your U and V are transposed (x and y swapped): the pseudocode's U[x, y] must be U[y, x] "
                     "(row first), and the window around column x, row y is image[y-h:y+h+1, x-h:x+h+1].")
         if any(v.shape == e.T.shape and v.shape != e.shape for v, e in zip(a, expected)):
@@ -392,7 +387,7 @@ def _hint_flow_transposed(actual, expected, case):
         if all(v.shape == e.shape for v, e in zip(a, expected)):
             m = min(expected[0].shape)
             corner = [v[:m, :m] for v in a]
-            if _common_close(corner, [e[:m, :m].T for e in expected]) and not _common_close(corner, [e[:m, :m] for e in expected]):
+            if _commonclose(corner, [e[:m, :m].T for e in expected]) and not _commonclose(corner, [e[:m, :m] for e in expected]):
                 return ("your flow at (row y, column x) is the expected flow at (row x, column y): x and y are "
                         "swapped, in the window or in U[x, y]. The window around column x, row y is "
                         "image[y-h : y+h+1, x-h : x+h+1] and the result goes to U[y, x].")
@@ -401,7 +396,7 @@ def _hint_flow_transposed(actual, expected, case):
 
 def _hint_flow_uint8(actual, expected, case):
     I1 = case.args[0]
-    if isinstance(I1, np.ndarray) and I1.dtype == np.uint8 and not _pair_close(actual, expected):
+    if isinstance(I1, np.ndarray) and I1.dtype == np.uint8 and not _pairclose(actual, expected):
         return ("the frames are uint8: I2 - I1 wraps around (3 - 5 = 254). Convert both to float64 before "
                 "computing gradients and It.")
     return None
@@ -410,7 +405,7 @@ def _hint_flow_uint8(actual, expected, case):
 def _hint_flow_sign(actual, expected, case):
     if isinstance(actual, (tuple, list)) and len(actual) == 2:
         negated = (-np.asarray(actual[0], dtype=np.float64), -np.asarray(actual[1], dtype=np.float64))
-        if _pair_close(negated, expected) and not _pair_close(actual, expected):
+        if _pairclose(negated, expected) and not _pairclose(actual, expected):
             return ("the flow has the opposite sign: the constraint is Ix u + Iy v = -It with It = I2 - I1, "
                     "so b = -It (not +It, and not I1 - I2 negated again).")
     return None
@@ -436,10 +431,10 @@ def _hint_flow_scale(actual, expected, case):
 def _hint_flow_window(actual, expected, case):
     I1, I2, w = case.args[:3]
     h = w // 2
-    if _common_close(actual, _loop_variant(I1, I2, w, start=-h, stop=h)):
+    if _commonclose(actual, _loop_variant(I1, I2, w, start=-h, stop=h)):
         return ("your window is the notes' even one, [y - w//2 : y + w//2], which has w - 1 pixels and is not "
                 "centred: extract_local_region must return image[y-h : y+h+1, x-h : x+h+1].")
-    if _common_close(actual, _loop_variant(I1, I2, w, start=0, stop=w)):
+    if _commonclose(actual, _loop_variant(I1, I2, w, start=0, stop=w)):
         return "your window is off-centre (it starts at the pixel): it must run from y - h to y + h around it."
     return None
 
@@ -470,7 +465,7 @@ def _hint_flow_guard(actual, expected, case):
 
 
 def _hint_flow_normal_equations(actual, expected, case):
-    if _common_close(actual, expected) and _pair_close(actual, _loop_variant(*case.args[:3], normal_equations=True)):
+    if _commonclose(actual, expected) and _pairclose(actual, _loop_variant(*case.args[:3], normal_equations=True)):
         return ("you called solve_linear_system(A.T @ A, A.T @ b), as the notes do. Our solve_linear_system takes "
                 "the window's A (n, 2) and b (n,) themselves and forms the normal equations inside, so that it "
                 "can test the smaller eigenvalue of AᵀA / n; given AᵀA it tests the wrong matrix and lets "
