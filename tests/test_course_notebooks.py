@@ -114,3 +114,25 @@ def test_solution_notebooks_are_executed_and_clean():
         assert all(c.get("execution_count") for c in code), f"{path.name} is not fully executed: run `make execute`"
         for c in code:
             assert not any(o.get("output_type") == "error" for o in c.get("outputs", [])), f"{path.name} has an error output"
+
+
+def test_figures_show_under_a_headless_backend(tmp_path):
+    """With MPLBACKEND=Agg, as on many servers and CI machines, a solution still shows its figures.
+
+    Strict nbval compares the stored outputs, figures included (their text reprs), so a backend that
+    swallows plt.show() fails here.
+    """
+    import os
+    import subprocess
+    import sys
+
+    notebook = SOLUTIONS / "00_getting_started.ipynb"
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    result = subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "--nbval", "--nbval-current-env",
+         "--nbval-sanitize-with", str(ROOT / "tests" / "nbval-sanitize.cfg"), str(notebook)],
+        cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stdout[-3000:]
+    stored = nbformat.read(notebook, as_version=4)
+    assert any("image/png" in out.get("data", {}) for cell in stored.cells for out in cell.get("outputs", [])), \
+        "the notebook stores no figure, so this test would prove nothing"

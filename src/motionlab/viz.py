@@ -39,7 +39,13 @@ BOX_COLORS = [(0, 200, 0), (0, 0, 230), (230, 120, 0), (0, 200, 230), (200, 0, 2
 
 
 def set_style() -> None:
-    """The course's plot style: readable sizes, no interpolation blur on images, fixed DPI."""
+    """The course's plot style, and figures shown inline in a notebook whatever ``MPLBACKEND`` says.
+
+    Headless servers and CI often set ``MPLBACKEND=Agg``, under which ``plt.show()`` in a
+    notebook shows nothing; in an IPython kernel the inline backend is therefore selected
+    explicitly. The style: readable sizes, no interpolation blur on images, fixed DPI.
+    """
+    _show_figures_inline()
     matplotlib.rcParams.update({
         "figure.figsize": (8, 4.5),
         "figure.dpi": 80,
@@ -55,6 +61,16 @@ def set_style() -> None:
         "animation.embed_limit": 40.0,
         "animation.html": "jshtml",
     })
+
+
+def _show_figures_inline() -> None:
+    try:
+        from IPython import get_ipython
+    except ImportError:
+        return
+    shell = get_ipython()
+    if shell is not None and type(shell).__name__ == "ZMQInteractiveShell":  # a Jupyter kernel
+        shell.run_line_magic("matplotlib", "inline")
 
 
 def to_rgb(image: np.ndarray) -> np.ndarray:
