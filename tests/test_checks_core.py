@@ -88,7 +88,7 @@ def test_mutating_the_input_is_reported():
         x *= 2
         return x
 
-    with pytest.raises(AssertionError, match="modified its input"):
+    with pytest.raises(AssertionError, match="modified its argument"):
         run_check("double", in_place, _reference_double, CASES)
 
 
@@ -258,3 +258,22 @@ def test_the_time_limit_message_is_the_one_the_grader_matches():
     with pytest.raises(AssertionError) as failure:
         run_check("hang", lambda x: time.sleep(5), _reference_double, CASES, timeout=0.2)
     assert re.search(TIME_LIMIT_PATTERN, str(failure.value))
+
+
+def test_the_modified_argument_is_named_as_the_student_named_it():
+    def scale_second(x, P):
+        P *= 2
+        return x * 2.0
+
+    cases = [Case("two arrays", (np.arange(3.0), np.eye(2)))]
+    with pytest.raises(AssertionError, match=r"modified its argument 2, `P`, in place.*P = P\.copy\(\)"):
+        run_check("scale", scale_second, lambda x, P: x * 2.0, cases)
+
+
+def test_to_gray_check_rejects_the_cv2_transform_shortcut():
+    def to_gray(frame):
+        weights = np.array([[0.114, 0.587, 0.299]])
+        return np.clip(np.rint(cv2.transform(frame.astype(np.float64), weights)[..., 0]), 0, 255).astype(np.uint8)
+
+    with pytest.raises(AssertionError, match="calls cv2.transform"):
+        checks.to_gray(to_gray)

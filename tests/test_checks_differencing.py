@@ -64,7 +64,7 @@ def test_frame_difference_rejects_in_place_and_unfinished_and_non_function():
     def unfinished(frame1, frame2):
         raise NotImplementedError()
 
-    with pytest.raises(AssertionError, match=r"modified its input"):
+    with pytest.raises(AssertionError, match=r"modified its argument"):
         checks.frame_difference(in_place)
     with pytest.raises(AssertionError, match=r"not implemented yet"):
         checks.frame_difference(unfinished)

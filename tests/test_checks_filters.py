@@ -341,5 +341,5 @@ def test_modifying_the_input_is_refused():
     def in_place(image):
         image -= image
         return good_sobel(image)
-    with pytest.raises(AssertionError, match="modified its input"):
+    with pytest.raises(AssertionError, match="modified its argument"):
         checks.sobel_gradients(in_place)

@@ -180,7 +180,7 @@ def test_prediction_that_mutates_its_inputs_is_rejected():
         P[:] = F @ P @ F.T + Q
         return x, P
 
-    with pytest.raises(AssertionError, match=r"modified its input \(argument 1\) in place"):
+    with pytest.raises(AssertionError, match=r"modified its argument 1, `x`, in place.*x = x.copy\(\)"):
         checks.kf_predict(kf_predict)
 
     def predict_state(state, covariance, process_noise):
@@ -188,7 +188,7 @@ def test_prediction_that_mutates_its_inputs_is_rejected():
         x, P = good_predict_state(state, covariance - process_noise, process_noise)
         return x, P
 
-    with pytest.raises(AssertionError, match=r"modified its input \(argument 2\) in place"):
+    with pytest.raises(AssertionError, match=r"modified its argument 2, `covariance`, in place.*covariance = covariance.copy\(\)"):
         checks.predict_state(predict_state)
 
 
@@ -342,7 +342,7 @@ def test_update_that_mutates_its_inputs_is_rejected():
         x[:] = x_new
         return x, P_new
 
-    with pytest.raises(AssertionError, match=r"modified its input \(argument 1\) in place"):
+    with pytest.raises(AssertionError, match=r"modified its argument 1, `x`, in place.*x = x.copy\(\)"):
         checks.kf_update(kf_update)
 
 

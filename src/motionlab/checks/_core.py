@@ -359,12 +359,30 @@ def presented(check: Callable) -> Callable:
     return run
 
 
-def _inputs_changed(before, after) -> str | None:
+def _parameter_names(func: Callable) -> list[str]:
+    try:
+        return [p.name for p in inspect.signature(func).parameters.values()
+                if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
+    except (TypeError, ValueError):
+        return []
+
+
+def _inputs_changed(before, after, names: Sequence[str] = ()) -> tuple[int, str] | None:
+    """The first positional argument the call modified in place: (position from 1, its name)."""
     for i, (b, a) in enumerate(zip(before, after)):
         if isinstance(b, np.ndarray) and isinstance(a, np.ndarray):
             if b.shape != a.shape or not np.array_equal(b, a, equal_nan=b.dtype.kind == "f"):
-                return f"argument {i + 1}"
+                return i + 1, (names[i] if i < len(names) else "")
     return None
+
+
+def _modified_message(changed: tuple[int, str]) -> str:
+    position, parameter = changed
+    if parameter:
+        return (f"your function modified its argument {position}, `{parameter}`, in place. Work on a copy "
+                f"(for example {parameter} = {parameter}.copy()); the caller's arrays must not change.")
+    return (f"your function modified its argument {position} in place. Work on a copy; "
+            f"the caller's arrays must not change.")
 
 
 def run_check(
@@ -442,10 +460,9 @@ def run_check(
             _fail(name, f"case '{case.label}' raised {type(error).__name__}: {error}")
         ref_args, ref_kwargs = case.copy_inputs()
         expected = reference(*ref_args, **ref_kwargs)
-        changed = _inputs_changed(before, args)
+        changed = _inputs_changed(before, args, _parameter_names(student))
         if changed:
-            _fail(name, f"case '{case.label}': your function modified its input ({changed}) in place. "
-                        f"Work on a copy (for example x = x.copy()); the caller's arrays must not change.")
+            _fail(name, f"case '{case.label}': {_modified_message(changed)}")
         problem = compare(actual, expected, case)
         if problem:
             message = f"case '{case.label}': {problem}"

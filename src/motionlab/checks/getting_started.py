@@ -68,4 +68,4 @@ def to_gray(student):
     return run_check("to_gray", student, _reference_to_gray, cases,
                      compare=compare_arrays(atol=1),
                      hints=[_hint_not_uint8, _hint_truncated, _hint_rgb_weights, _hint_mean, hint_transposed],
-                     forbidden=["cv2.cvtColor", "skimage.color.rgb2gray", "motionlab.data.to_gray"])
+                     forbidden=["cv2.cvtColor", "cv2.transform", "skimage.color.rgb2gray", "motionlab.data.to_gray"])
