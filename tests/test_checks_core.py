@@ -277,3 +277,19 @@ def test_to_gray_check_rejects_the_cv2_transform_shortcut():
 
     with pytest.raises(AssertionError, match="calls cv2.transform"):
         checks.to_gray(to_gray)
+
+
+def test_a_stand_in_may_use_what_the_exercise_forbids(capsys):
+    def upstream_reference(frame):
+        return cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)  # the course's code may use OpenCV
+
+    namespace = {"upstream": None}
+    exec("def downstream(frame):\n    return upstream(frame) // 2\n", namespace)
+    assert run_check("downstream", namespace["downstream"], lambda f: upstream_reference(f) // 2, GRAY,
+                     forbidden=["cv2.cvtColor"], stand_ins={"upstream": upstream_reference}) == 1
+    assert capsys.readouterr().out == "downstream: 1 cases passed\n"
+    sneaky = {"cv2": cv2}
+    exec("def sneaky(frame):\n    return cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY) // 2\n", sneaky)
+    with pytest.raises(AssertionError, match="calls cv2.cvtColor"):
+        run_check("sneaky", sneaky["sneaky"], lambda f: upstream_reference(f) // 2, GRAY,
+                  forbidden=["cv2.cvtColor"], stand_ins={"upstream": upstream_reference})

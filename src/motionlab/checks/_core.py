@@ -312,12 +312,31 @@ def _with_stand_ins(student: Callable, stand_ins: dict[str, Callable]) -> Callab
     if not isinstance(student, types.FunctionType):
         return student
     namespace = dict(student.__globals__)
-    namespace.update(stand_ins)
+    namespace.update({name: _unwatched(reference) for name, reference in stand_ins.items()})
     copy_ = types.FunctionType(student.__code__, namespace, student.__name__, student.__defaults__,
                                student.__closure__)
     copy_.__kwdefaults__ = student.__kwdefaults__
     copy_.__wrapped__ = student
     return copy_
+
+
+def _unwatched(reference: Callable) -> Callable:
+    """``reference`` with the forbidden-call watch paused while it runs.
+
+    A stand-in is the course's own code, which may use exactly what the exercise forbids
+    (the reference of an earlier exercise lives in the module the check forbids).
+    """
+
+    @functools.wraps(reference)
+    def stand_in(*args, **kwargs):
+        watch = sys.getprofile()
+        sys.setprofile(None)
+        try:
+            return reference(*args, **kwargs)
+        finally:
+            sys.setprofile(watch)
+
+    return stand_in
 
 
 def _raising_function(error: BaseException) -> str | None:
