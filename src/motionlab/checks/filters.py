@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import filters as _ref
-from ._core import Case, compare_arrays, compare_tuple_of_arrays, hint_transposed, run_check
+from ._core import Case, close, compare_arrays, compare_tuple_of_arrays, hint_transposed, run_check
 
 __all__ = ["correlate2d", "sobel_gradients", "prewitt_gradients", "gradient_magnitude", "gradient_orientation"]
 
@@ -41,19 +41,6 @@ _MAGNITUDE_FORBIDDEN = ["cv2.magnitude", "cv2.cartToPolar", "cv2.phase", "motion
 
 # --------------------------------------------------------------------------- helpers
 
-def _close(actual, wanted, atol=1e-6, rtol=0.0) -> bool:
-    """Same shape and the same numbers (NaN equal to NaN), whatever the dtypes."""
-    if isinstance(actual, (tuple, list)) and isinstance(wanted, (tuple, list)):
-        return len(actual) == len(wanted) and all(_close(a, w, atol, rtol) for a, w in zip(actual, wanted))
-    if not isinstance(actual, np.ndarray) or actual.dtype.kind not in "biuf":
-        return False
-    wanted = np.asarray(wanted)
-    if actual.shape != wanted.shape:
-        return False
-    return bool(np.allclose(actual.astype(np.float64), wanted.astype(np.float64), atol=atol, rtol=rtol,
-                            equal_nan=True))
-
-
 def _arrays(value):
     return list(value) if isinstance(value, (tuple, list)) else [value]
 
@@ -62,9 +49,9 @@ def _when_close(alternative, message):
     """A hint that says ``message`` when the result equals ``alternative(case)`` (and not the expected one)."""
 
     def hint(actual, expected, case):
-        if _close(actual, expected):
+        if close(actual, expected):
             return None
-        return message if _close(actual, alternative(case)) else None
+        return message if close(actual, alternative(case)) else None
 
     return hint
 
@@ -90,7 +77,7 @@ def _hint_wraps(actual, expected, case):
                     f"uint8 image) wraps around below 0 and above 255, and a derivative is signed. Convert "
                     f"to float64 first (image.astype(np.float64)) and return float64.")
         for modulus in (256, 65536):
-            if a.dtype.kind == "f" and np.all(np.isfinite(a)) and not _close(a, e):
+            if a.dtype.kind == "f" and np.all(np.isfinite(a)) and not close(a, e):
                 wrapped = np.mod(a.astype(np.float64) - np.asarray(e, dtype=np.float64), modulus)
                 if np.all(np.minimum(wrapped, modulus - wrapped) < 1e-6):
                     kind = "uint8" if modulus == 256 else "int16"
@@ -112,7 +99,7 @@ def _hint_border_only(actual, expected, case):
     for a, e in zip(_arrays(actual), _arrays(expected)):
         if isinstance(a, np.ndarray) and a.shape == np.shape(e) and a.ndim == 2 and min(a.shape) > 2:
             inside = (slice(1, -1), slice(1, -1))
-            if _close(a[inside], np.asarray(e)[inside]) and not _close(a, e):
+            if close(a[inside], np.asarray(e)[inside]) and not close(a, e):
                 return ("the inside of the image is right but the border is not: pad by reflection without "
                         "repeating the edge pixel, as OpenCV's default BORDER_REFLECT_101 "
                         "(np.pad(image, ..., mode='reflect')).")
@@ -144,7 +131,7 @@ def _correlate_with(mode=None, kernel=lambda k: k, output=lambda o: o):
 
 def _hint_kernel_transposed(actual, expected, case):
     kernel = np.asarray(case.args[1])
-    if kernel.shape[0] != kernel.shape[1] or _close(kernel, kernel.T):
+    if kernel.shape[0] != kernel.shape[1] or close(kernel, kernel.T):
         return None
     return _when_close(_correlate_with(kernel=lambda k: k.T),
                        "you used the kernel transposed: kernel[i, j] weighs the pixel i rows below and j columns "
@@ -157,7 +144,7 @@ def _hint_shifted(actual, expected, case):
     image, kernel = case.args[:2]
     kh, kw = np.shape(kernel)
     height, width = np.shape(image)
-    if not isinstance(actual, np.ndarray) or actual.shape != (height, width) or _close(actual, expected):
+    if not isinstance(actual, np.ndarray) or actual.shape != (height, width) or close(actual, expected):
         return None
     inside = (slice(kh - 1, height - kh + 1), slice(kw - 1, width - kw + 1))
     if actual[inside].size == 0:
@@ -168,7 +155,7 @@ def _hint_shifted(actual, expected, case):
     for sy in range(-(kh - 1), kh):
         for sx in range(-(kw - 1), kw):
             shifted = full[kh - 1 + sy:kh - 1 + sy + height, kw - 1 + sx:kw - 1 + sx + width]
-            if (sy, sx) != (0, 0) and _close(actual[inside], shifted[inside]):
+            if (sy, sx) != (0, 0) and close(actual[inside], shifted[inside]):
                 return (f"your output is the expected one shifted by ({sy}, {sx}) pixels (rows, columns): the "
                         f"kernel's centre (kh // 2, kw // 2) must sit on the output pixel, so pad kh // 2 rows "
                         f"and kw // 2 columns on every side.")
@@ -237,11 +224,11 @@ def _gradient_hints(reference, name, smooth, other_name, other_reference, ramp_v
         return gy, gx
 
     def hint_scaled(actual, expected, case):
-        if not isinstance(actual, (tuple, list)) or len(actual) != 2 or _close(actual, expected):
+        if not isinstance(actual, (tuple, list)) or len(actual) != 2 or close(actual, expected):
             return None
         gx, gy = (np.asarray(e, dtype=np.float64) for e in expected)
         for factor in (1 / ramp_value, 1 / sum(smooth), 2 / ramp_value, 0.5):
-            if _close(actual, (factor * gx, factor * gy)):
+            if close(actual, (factor * gx, factor * gy)):
                 return (f"your result is the expected one times {factor:.4g}: {name} is not normalised here "
                         f"(as cv2.Sobel: a unit ramp along x gives gx = {ramp_value:g}). Drop the division.")
         return None
@@ -251,7 +238,7 @@ def _gradient_hints(reference, name, smooth, other_name, other_reference, ramp_v
         if not isinstance(actual, (tuple, list)) or len(actual) != 2 or min(image.shape) < 2:
             return None
         gy, gx = np.gradient(image)
-        if _close(actual, (gx, gy)) or _close(actual, (gy, gx)):
+        if close(actual, (gx, gy)) or close(actual, (gy, gx)):
             return (f"that is np.gradient: a plain central difference, divided by 2 and one-sided at the borders, "
                     f"with no smoothing. {name} correlates the image with its 3x3 kernel (smoothing "
                     f"{list(map(int, smooth))} times the difference [-1, 0, 1]), with reflect-101 borders.")
@@ -325,14 +312,14 @@ def _float_pair(case):
 
 def _hint_integer_square(actual, expected, case):
     gx, gy = case.args[:2]
-    if not (np.asarray(gx).dtype.kind in "iu" and isinstance(actual, np.ndarray)) or _close(actual, expected):
+    if not (np.asarray(gx).dtype.kind in "iu" and isinstance(actual, np.ndarray)) or close(actual, expected):
         return None
     with np.errstate(over="ignore", invalid="ignore"):
         squares = (gx * gx + gy * gy).astype(np.float64)
         wrapped = np.sqrt(squares)
-    right_in_float32 = actual.shape == expected.shape and _close(actual, expected, atol=1e-3, rtol=1e-5)
+    right_in_float32 = actual.shape == expected.shape and close(actual, expected, atol=1e-3, rtol=1e-5)
     if actual.shape == wrapped.shape and not right_in_float32 and (
-            _close(actual, wrapped, atol=1e-3, rtol=1e-5) or np.asarray(actual).dtype != np.float64):
+            close(actual, wrapped, atol=1e-3, rtol=1e-5) or np.asarray(actual).dtype != np.float64):
         return (f"gx and gy are {np.asarray(gx).dtype} here (as cv2.Sobel(..., cv2.CV_16S) returns them), and "
                 f"gx ** 2 overflows that type (1020 ** 2 > 32767). Convert to float64 before squaring "
                 f"(np.hypot(gx.astype(np.float64), gy.astype(np.float64)) is the safe way).")
@@ -340,7 +327,7 @@ def _hint_integer_square(actual, expected, case):
 
 
 def _hint_low_precision(actual, expected, case):
-    if isinstance(actual, np.ndarray) and _close(actual, expected, atol=1e-3, rtol=1e-6) and not _close(
+    if isinstance(actual, np.ndarray) and close(actual, expected, atol=1e-3, rtol=1e-6) and not close(
             actual, expected, atol=1e-9, rtol=1e-12):
         return ("your values are right only to float32 precision (about 7 digits): np.sqrt and np.hypot of int16 "
                 "or float32 arrays compute in float32. Convert gx and gy to float64 first.")
