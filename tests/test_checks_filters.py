@@ -26,8 +26,32 @@ def good_correlate2d(image, kernel):
     return np.einsum("yxij,ij->yx", sliding(padded, (kh, kw)), kernel)
 
 
+def loop_over_taps_correlate2d(image, kernel):
+    """A loop over the kernel's entries, each a whole-image multiply-add: vectorized over pixels."""
+    image = np.asarray(image, dtype=np.float64)
+    kh, kw = kernel.shape
+    height, width = image.shape
+    padded = np.pad(image, ((kh // 2, kh // 2), (kw // 2, kw // 2)), mode="reflect")
+    out = np.zeros(image.shape)
+    for i in range(kh):
+        for j in range(kw):
+            out += kernel[i, j] * padded[i:i + height, j:j + width]
+    return out
+
+
+def row_loop_correlate2d(image, kernel):
+    """A loop over rows, vectorized along each row: a few lines per row, not per pixel."""
+    image = np.asarray(image, dtype=np.float64)
+    kh, kw = kernel.shape
+    padded = np.pad(image, ((kh // 2, kh // 2), (kw // 2, kw // 2)), mode="reflect")
+    out = np.empty(image.shape)
+    for y in range(image.shape[0]):
+        out[y] = np.einsum("xij,ij->x", sliding(padded[y:y + kh], (kh, kw))[0], kernel)
+    return out
+
+
 def loop_correlate2d(image, kernel):
-    """The teaching version: a loop over pixels, slow but right."""
+    """The teaching version: a loop over pixels, right but slow."""
     image = image.astype(np.float64)
     kh, kw = kernel.shape
     padded = np.pad(image, ((kh // 2, kh // 2), (kw // 2, kw // 2)), mode="reflect")
@@ -36,6 +60,13 @@ def loop_correlate2d(image, kernel):
         for x in range(image.shape[1]):
             out[y, x] = np.sum(padded[y:y + kh, x:x + kw] * kernel)
     return out
+
+
+def comprehension_correlate2d(image, kernel):
+    """A loop over pixels hidden in a one-line comprehension."""
+    kh, kw = kernel.shape
+    p = np.pad(image.astype(np.float64), ((kh // 2, kh // 2), (kw // 2, kw // 2)), mode="reflect")
+    return np.array([[np.sum(kernel * p[y:y + kh, x:x + kw]) for x in range(image.shape[1])] for y in range(image.shape[0])])
 
 
 def good_sobel(image):
@@ -65,17 +96,105 @@ def orientation_0_to_2pi(gx, gy):
     return np.mod(good_orientation(gx, gy), 2 * np.pi)
 
 
+def separable_by_two_passes(image, column_kernel, row_kernel):
+    """Built on the student's correlate2d (the course's stands in while the check runs)."""
+    down = correlate2d(image, np.reshape(column_kernel, (-1, 1)))
+    return correlate2d(down, np.reshape(row_kernel, (1, -1)))
+
+
+def separable_by_slices(image, column_kernel, row_kernel):
+    ry, rx = len(column_kernel) // 2, len(row_kernel) // 2
+    padded = np.pad(np.asarray(image, dtype=np.float64), ((ry, ry), (rx, rx)), mode="reflect")
+    height, width = image.shape
+    down = sum(w * padded[i:i + height] for i, w in enumerate(column_kernel))
+    return sum(w * down[:, j:j + width] for j, w in enumerate(row_kernel))
+
+
+def sobel_on_separable(image):
+    return (correlate_separable(image, [1.0, 2.0, 1.0], [-1.0, 0.0, 1.0]),
+            correlate_separable(image, [-1.0, 0.0, 1.0], [1.0, 2.0, 1.0]))
+
+
+def gaussian_by_formula(sigma):
+    radius = int(np.ceil(3 * sigma))
+    x = np.arange(-radius, radius + 1)
+    weights = np.exp(-x ** 2 / (2 * sigma ** 2))
+    return weights / weights.sum()
+
+
+def gaussian_by_linspace(sigma):
+    radius = int(np.ceil(3 * sigma))
+    weights = np.exp(-0.5 * (np.linspace(-radius, radius, 2 * radius + 1) / sigma) ** 2)
+    return weights / np.sum(weights)
+
+
+def moving_edges_on_earlier_exercises(previous, current, sigma=1.0):
+    previous, current = previous.astype(np.float64), current.astype(np.float64)
+    if sigma > 0:
+        kernel = gaussian_kernel(sigma)
+        previous = correlate_separable(previous, kernel, kernel)
+        current = correlate_separable(current, kernel, kernel)
+    return np.abs(current - previous) * gradient_magnitude(*sobel_gradients(current)) / 8
+
+
+def moving_edges_smoothing_the_difference(previous, current, sigma=1.0):
+    """Smoothing is linear: the smoothed difference is the difference of the smoothed frames."""
+    change = current.astype(np.float64) - previous
+    smooth = current.astype(np.float64)
+    if sigma > 0:
+        kernel = gaussian_kernel(sigma)
+        change, smooth = correlate_separable(change, kernel, kernel), correlate_separable(smooth, kernel, kernel)
+    gx, gy = sobel_gradients(smooth)
+    return np.abs(change) * np.hypot(gx, gy) / 8
+
+
+# The notebook's earlier exercises, as a student who finished them has them (a check replaces them with
+# the course's only inside the function it checks, not inside helpers of this file).
+correlate2d = good_correlate2d
+correlate_separable = separable_by_slices
+sobel_gradients = sliced_sobel
+gradient_magnitude = good_magnitude
+gaussian_kernel = gaussian_by_formula
+
+CASE_COUNTS = {"correlate2d": 10, "correlate_separable": 5, "sobel_gradients": 9, "prewitt_gradients": 9,
+               "gradient_magnitude": 5, "gradient_orientation": 4, "gaussian_kernel": 6, "moving_edges": 5}
+
+
 @pytest.mark.parametrize("name,student", [
-    ("correlate2d", good_correlate2d), ("correlate2d", loop_correlate2d),
-    ("sobel_gradients", good_sobel), ("sobel_gradients", sliced_sobel),
+    ("correlate2d", good_correlate2d), ("correlate2d", loop_over_taps_correlate2d),
+    ("correlate2d", row_loop_correlate2d),
+    ("correlate_separable", separable_by_two_passes), ("correlate_separable", separable_by_slices),
+    ("sobel_gradients", good_sobel), ("sobel_gradients", sliced_sobel), ("sobel_gradients", sobel_on_separable),
     ("prewitt_gradients", good_prewitt),
     ("gradient_magnitude", good_magnitude), ("gradient_magnitude", lambda gx, gy: np.hypot(gx.astype(np.float64), gy.astype(np.float64))),
     ("gradient_orientation", good_orientation), ("gradient_orientation", orientation_0_to_2pi),
+    ("gaussian_kernel", gaussian_by_formula), ("gaussian_kernel", gaussian_by_linspace),
+    ("moving_edges", moving_edges_on_earlier_exercises), ("moving_edges", moving_edges_smoothing_the_difference),
 ])
 def test_correct_implementations_pass(name, student, capsys):
     assert getattr(checks, name)(student) is None  # a check cell shows only the printed line
-    out = capsys.readouterr().out.strip()
-    assert re.fullmatch(rf"{name}: \d+ cases passed", out) and int(out.split()[1]) >= 4, out
+    assert capsys.readouterr().out == f"{name}: {CASE_COUNTS[name]} cases passed\n"
+
+
+def wrong_correlate2d(image, kernel):
+    return good_correlate2d(image, kernel) + 1.0
+
+
+def wrong_correlate_separable(image, column_kernel, row_kernel):
+    return np.zeros(image.shape)
+
+
+def test_later_exercises_are_checked_with_the_course_versions_of_earlier_ones(capsys):
+    """A mistake in the student's correlate2d or correlate_separable is not blamed on what calls them."""
+    namespace = {"np": np, "correlate2d": wrong_correlate2d, "correlate_separable": wrong_correlate_separable}
+    exec("def correlate_separable_student(image, c, r):\n"
+         "    return correlate2d(correlate2d(image, np.reshape(c, (-1, 1))), np.reshape(r, (1, -1)))\n"
+         "def sobel_student(image):\n"
+         "    return (correlate_separable(image, [1.0, 2.0, 1.0], [-1.0, 0.0, 1.0]),\n"
+         "            correlate_separable(image, [-1.0, 0.0, 1.0], [1.0, 2.0, 1.0]))\n", namespace)
+    checks.correlate_separable(namespace["correlate_separable_student"])
+    checks.sobel_gradients(namespace["sobel_student"])
+    assert capsys.readouterr().out == "correlate_separable: 5 cases passed\nsobel_gradients: 9 cases passed\n"
 
 
 # --------------------------------------------------------------------------- correlate2d mistakes
@@ -150,6 +269,9 @@ def uses_reference(image, kernel):
     (uses_ndimage, "calls scipy.ndimage"),
     (uses_scipy_signal, "calls scipy.signal"),
     (uses_reference, "calls motionlab.filters"),
+    (loop_correlate2d, "values are right, but .* your code loops over the pixels"),
+    (comprehension_correlate2d, "loops over the pixels"),
+    (lambda image, kernel: good_correlate2d(image, kernel).tolist(), "return NumPy arrays"),
 ])
 def test_correlate2d_mistakes_are_named(student, hint):
     with pytest.raises(AssertionError, match=hint):
@@ -328,8 +450,7 @@ def test_gradient_orientation_mistakes_are_named(student, hint):
 
 # --------------------------------------------------------------------------- shared behaviour
 
-@pytest.mark.parametrize("name", ["correlate2d", "sobel_gradients", "prewitt_gradients", "gradient_magnitude",
-                                  "gradient_orientation"])
+@pytest.mark.parametrize("name", sorted(CASE_COUNTS))
 def test_unfinished_exercise_says_not_implemented(name):
     def unfinished(*args):
         raise NotImplementedError()
@@ -343,3 +464,194 @@ def test_modifying_the_input_is_refused():
         return good_sobel(image)
     with pytest.raises(AssertionError, match="modified its argument"):
         checks.sobel_gradients(in_place)
+
+
+# --------------------------------------------------------------------------- the hints added for issues 14 and 17
+
+def separable_axes_swapped(image, column_kernel, row_kernel):
+    return correlate2d(correlate2d(image, np.reshape(column_kernel, (1, -1))), np.reshape(row_kernel, (-1, 1)))
+
+
+def separable_added(image, column_kernel, row_kernel):
+    return correlate2d(image, np.reshape(column_kernel, (-1, 1))) + correlate2d(image, np.reshape(row_kernel, (1, -1)))
+
+
+def separable_outer_product(image, column_kernel, row_kernel):
+    return correlate2d(image, np.outer(column_kernel, row_kernel))
+
+
+def separable_flat_kernels(image, column_kernel, row_kernel):
+    return correlate2d(correlate2d(image, np.asarray(column_kernel)), np.asarray(row_kernel))
+
+
+def separable_convolved(image, column_kernel, row_kernel):
+    return separable_by_two_passes(image, np.asarray(column_kernel)[::-1], np.asarray(row_kernel)[::-1])
+
+
+def separable_column_twice(image, column_kernel, row_kernel):
+    return separable_by_two_passes(image, column_kernel, column_kernel) if len(column_kernel) == len(row_kernel) \
+        else correlate2d(correlate2d(image, np.reshape(column_kernel, (-1, 1))), np.reshape(column_kernel, (1, -1)))
+
+
+def separable_in_uint8(image, column_kernel, row_kernel):
+    """Slices of a uint8 image times integer weights, stored back in uint8: wraps."""
+    ry, rx = len(column_kernel) // 2, len(row_kernel) // 2
+    padded = np.pad(image, ((ry, ry), (rx, rx)), mode="reflect")
+    height, width = image.shape
+    down = np.zeros_like(padded[:height])
+    for i, w in enumerate(column_kernel):
+        down = (down + w * padded[i:i + height]).astype(image.dtype)
+    return sum(w * down[:, j:j + width].astype(np.float64) for j, w in enumerate(row_kernel))
+
+
+@pytest.mark.parametrize("student,hint", [
+    (separable_axes_swapped, "act along the wrong axes"),
+    (separable_added, "you added the two passes"),
+    (separable_outer_product, "values are right, but you called correlate2d with a 3x5 kernel"),
+    (separable_flat_kernels, r"correlate2d takes a 2-D kernel.*\(k, 1\)"),
+    (separable_convolved, "that is convolution"),
+    (separable_column_twice, "both passes use column_kernel"),
+    (separable_in_uint8, "float64 copy of these images but not on the uint8 originals"),
+    (lambda image, c, r: cv2.sepFilter2D(image.astype(np.float64), cv2.CV_64F, np.asarray(r), np.asarray(c),
+                                         borderType=cv2.BORDER_REFLECT_101), "calls cv2.sepFilter2D"),
+    (lambda image, c, r: __import__("motionlab").filters.correlate_separable(image, c, r), "calls motionlab.filters"),
+])
+def test_correlate_separable_mistakes_are_named(student, hint):
+    with pytest.raises(AssertionError, match=hint):
+        checks.correlate_separable(student)
+
+
+def sobel_separable_in_uint8(image):
+    """Differences of uint8 slices before any conversion: right for float images, wrapped for uint8."""
+    p = np.pad(image, 1, mode="reflect")
+    across = p[:, 2:] - p[:, :-2]
+    down = p[2:] - p[:-2]
+    return (correlate_separable(across, [1.0, 2.0, 1.0], [1.0])[1:-1],
+            correlate_separable(down, [1.0], [1.0, 2.0, 1.0])[:, 1:-1])
+
+
+def sobel_separable_axes_swapped(image):
+    return (correlate_separable(image, [-1.0, 0.0, 1.0], [1.0, 2.0, 1.0]),
+            correlate_separable(image, [1.0, 2.0, 1.0], [-1.0, 0.0, 1.0]))
+
+
+@pytest.mark.parametrize("student,hint", [
+    (sobel_separable_in_uint8, "float64 copy of these images but not on the uint8 originals"),
+    (sobel_separable_axes_swapped, "gx and gy are swapped"),
+    (lambda image: (correlate_separable(image, [1.0, 1.0, 1.0], [-1.0, 0.0, 1.0]),
+                    correlate_separable(image, [-1.0, 0.0, 1.0], [1.0, 1.0, 1.0])), "Prewitt weights"),
+])
+def test_sobel_built_on_correlate_separable_mistakes_are_named(student, hint):
+    with pytest.raises(AssertionError, match=hint):
+        checks.sobel_gradients(student)
+
+
+def test_orientation_in_float32_is_diagnosed_as_precision_not_as_arctan():
+    """The docstring's own idea, np.arctan2(gy, gx), on int16 input computes in float32 (issue 14)."""
+    with pytest.raises(AssertionError, match="int16") as failure:
+        checks.gradient_orientation(lambda gx, gy: np.arctan2(gy, gx))
+    message = str(failure.value)
+    assert "right, but only to float32 precision" in message and "float64" in message
+    assert "opposite directions" not in message
+
+
+@pytest.mark.parametrize("student,hint", [
+    (lambda gx, gy: np.arctan2(gy.astype(np.float32), gx.astype(np.float32)), "float32 precision"),
+    (lambda gx, gy: np.arctan2(gy, gx).astype(np.float16), "float16"),
+])
+def test_orientation_precision_mistakes_are_named(student, hint):
+    with pytest.raises(AssertionError, match=hint):
+        checks.gradient_orientation(student)
+
+
+def gaussian_with(radius_of=lambda s: int(np.ceil(3 * s)), exponent=lambda x, s: -x ** 2 / (2 * s ** 2),
+                  normalise=True, centred=True, outer=False):
+    def kernel(sigma):
+        radius = radius_of(sigma)
+        x = np.arange(2 * radius + 1) - (radius if centred else 0)
+        weights = np.exp(exponent(x, sigma))
+        weights = weights / weights.sum() if normalise else weights
+        return np.outer(weights, weights) if outer else weights
+    return kernel
+
+
+@pytest.mark.parametrize("student,hint", [
+    (gaussian_with(normalise=False), "add up to"),
+    (lambda s: gaussian_with(normalise=False)(s) / (s * np.sqrt(2 * np.pi)), r"add up to .*1 / \(sigma sqrt\(2 pi\)\)"),
+    (gaussian_with(radius_of=lambda s: int(round(3 * s))), r"needs 2 \* ceil\(3 \* sigma\) \+ 1"),
+    (gaussian_with(radius_of=lambda s: int(3 * s)), "taps"),
+    (gaussian_with(exponent=lambda x, s: -x ** 2 / s ** 2), r"too narrow, sigma / sqrt\(2\)"),
+    (gaussian_with(exponent=lambda x, s: -x ** 2 / (2 * s)), "sigma is not squared"),
+    (gaussian_with(centred=False), "peak is at the first tap"),
+    (gaussian_with(outer=True), "return the 1-D kernel"),
+    (lambda s: cv2.getGaussianKernel(2 * int(np.ceil(3 * s)) + 1, s)[:, 0], "calls cv2.getGaussianKernel"),
+    (lambda s: gaussian_by_formula(s).astype(np.float32), "return float64"),
+])
+def test_gaussian_kernel_mistakes_are_named(student, hint):
+    with pytest.raises(AssertionError, match=hint):
+        checks.gaussian_kernel(student)
+
+
+def moving_edges_with(step):
+    """moving_edges_on_earlier_exercises with one step changed: step(previous, current, sigma) -> result."""
+    def student(previous, current, sigma=1.0):
+        return step(previous.astype(np.float64), current.astype(np.float64), sigma)
+    return student
+
+
+def smoothed(image, sigma):
+    if sigma > 0:
+        kernel = gaussian_kernel(sigma)
+        return correlate_separable(image, kernel, kernel)
+    return image
+
+
+def edge_product(previous, current, gradient_image, scale=1 / 8, signed=False):
+    change = current - previous
+    return (change if signed else np.abs(change)) * gradient_magnitude(*sobel_gradients(gradient_image)) * scale
+
+
+def moving_edges_in_uint8(previous, current, sigma=1.0):
+    """Right whenever the smoothing converts to float; with sigma = 0 the uint8 difference wraps."""
+    if sigma > 0:
+        previous, current = smoothed(previous, sigma), smoothed(current, sigma)
+    return np.abs(current - previous) * gradient_magnitude(*sobel_gradients(current)) / 8
+
+
+def moving_edges_always_smoothing(previous, current, sigma=1.0):
+    kernel = gaussian_kernel(sigma)
+    previous = correlate_separable(previous, kernel, kernel)
+    current = correlate_separable(current, kernel, kernel)
+    return np.abs(current - previous) * gradient_magnitude(*sobel_gradients(current)) / 8
+
+
+@pytest.mark.parametrize("student,hint", [
+    (moving_edges_with(lambda p, c, s: edge_product(smoothed(p, s), smoothed(c, s), smoothed(c, s), scale=1.0)),
+     "8 times too large"),
+    (moving_edges_with(lambda p, c, s: edge_product(smoothed(p, s), smoothed(c, s), smoothed(c, s), signed=True)),
+     "take the absolute value of I_t"),
+    (moving_edges_with(lambda p, c, s: edge_product(smoothed(p, s), smoothed(c, s), smoothed(p, s))),
+     "gradient of the previous frame"),
+    (moving_edges_with(lambda p, c, s: edge_product(smoothed(p, s), smoothed(c, s), smoothed(c - p, s))),
+     "Sobel magnitude of the difference image"),
+    (moving_edges_with(lambda p, c, s: edge_product(p, c, c)), "you did not smooth the frames"),
+    (moving_edges_with(lambda p, c, s: edge_product(p, smoothed(c, s), smoothed(c, s))), "smoothed only the current"),
+    (moving_edges_always_smoothing,
+     r"gaussian_kernel\(0.0\): a Gaussian needs sigma > 0.*skip that step"),
+    (moving_edges_in_uint8, "float64 copy of these images but not on the uint8 originals"),
+    (lambda p, c, sigma=1.0: __import__("motionlab").filters.moving_edges(p, c, sigma=sigma), "calls motionlab.filters"),
+])
+def test_moving_edges_mistakes_are_named(student, hint):
+    with pytest.raises(AssertionError, match=hint):
+        checks.moving_edges(student)
+
+
+@pytest.mark.parametrize("name", ["correlate_separable", "gaussian_kernel", "moving_edges"])
+def test_new_checks_run_in_under_two_seconds(name):
+    import time
+    good = {"correlate_separable": separable_by_two_passes, "gaussian_kernel": gaussian_by_formula,
+            "moving_edges": moving_edges_on_earlier_exercises}[name]
+    getattr(checks, name)(good)                      # imports and first-call costs out of the way
+    start = time.perf_counter()
+    getattr(checks, name)(good)
+    assert time.perf_counter() - start < 2.0

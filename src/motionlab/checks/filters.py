@@ -1,33 +1,46 @@
-"""Checks for unit 2, differential filters: ``correlate2d``, ``sobel_gradients``,
-``prewitt_gradients``, ``gradient_magnitude`` and ``gradient_orientation``.
+"""Checks for unit 2, differential filters: ``correlate2d``, ``correlate_separable``,
+``sobel_gradients`` (and ``prewitt_gradients``), ``gradient_magnitude``,
+``gradient_orientation``, ``gaussian_kernel`` and ``moving_edges``.
 
 What each exercise may use: NumPy (``np.pad``, slicing,
 ``np.lib.stride_tricks.sliding_window_view``, ``np.hypot``, ``np.arctan2``). The
 functions the exercises replace are refused: ``cv2.filter2D``, ``cv2.sepFilter2D``,
 ``cv2.Sobel``, ``cv2.Scharr``, ``cv2.spatialGradient``, ``cv2.magnitude``,
-``cv2.phase``, ``cv2.cartToPolar``, anything in ``scipy.ndimage``, ``scipy.signal``
-and ``skimage.filters``, and the course's reference module ``motionlab.filters``.
-``sobel_gradients`` and ``prewitt_gradients`` may call the student's own
-``correlate2d``.
+``cv2.phase``, ``cv2.cartToPolar``, ``cv2.getGaussianKernel``, ``cv2.GaussianBlur``,
+anything in ``scipy.ndimage``, ``scipy.signal`` and ``skimage.filters``, and the
+course's reference module ``motionlab.filters``. Later exercises call the student's
+earlier ones by name; while their check runs, the course's versions stand in for
+those (``stand_ins``), so one mistake is reported once, by its own exercise.
 
 The typical mistakes recognised (each with its own hint): convolution instead of
 correlation (the kernel flipped), gx and gy swapped, a transposed kernel or output,
 zero padding (or another border) instead of OpenCV's reflect-101, a "valid" output
 smaller than the input, an output shifted by one pixel (kernel not centred),
-arithmetic in uint8 or int16 that wraps around, a missing or extra normalisation,
-Sobel and Prewitt weights confused, the central difference without the smoothing,
-and for the orientation ``arctan(gy / gx)``, swapped arguments, degrees and a
-y-up sign.
+arithmetic in uint8 or int16 that wraps around (the function is right on a float
+copy of the same images), a loop over pixels (counted in lines of Python run, not
+in seconds), a missing or extra normalisation, Sobel and Prewitt weights confused,
+the central difference without the smoothing; for the separable filter the 1-D
+kernels on the wrong axes, passes added instead of chained, and the full 2-D
+kernel; for the orientation float32 precision (before any formula hint),
+``arctan(gy / gx)``, swapped arguments, degrees and a y-up sign; for the Gaussian
+the size, the normalisation, the exponent and the centre; for moving edges the
+factor 8, a signed I_t, the gradient of the wrong image, and missing smoothing.
 """
 
 from __future__ import annotations
 
+import functools
+import os
+import sys
+import sysconfig
+
 import numpy as np
 
 from .. import filters as _ref
-from ._core import Case, close, compare_arrays, compare_tuple_of_arrays, hint_transposed, run_check
+from ._core import Case, _with_stand_ins, close, compare_arrays, compare_tuple_of_arrays, hint_transposed, run_check
 
-__all__ = ["correlate2d", "sobel_gradients", "prewitt_gradients", "gradient_magnitude", "gradient_orientation"]
+__all__ = ["correlate2d", "correlate_separable", "sobel_gradients", "prewitt_gradients", "gradient_magnitude",
+           "gradient_orientation", "gaussian_kernel", "moving_edges"]
 
 _CONVOLUTION_FORBIDDEN = ["cv2.filter2D", "cv2.sepFilter2D", "cv2.Sobel", "cv2.Scharr", "cv2.spatialGradient",
                           "cv2.Laplacian", "scipy.ndimage", "scipy.signal", "skimage.filters",
@@ -40,6 +53,108 @@ _MAGNITUDE_FORBIDDEN = ["cv2.magnitude", "cv2.cartToPolar", "cv2.phase", "motion
 
 
 # --------------------------------------------------------------------------- helpers
+
+def _unwatched(function, name=None, check_args=None):
+    """A stand-in for an earlier exercise: the course's ``function``, exempt from the forbidden-call watch.
+
+    The watch refuses ``motionlab.filters`` inside the student's code, and the references live
+    there; a stand-in runs with the watch paused. ``check_args(*args, **kwargs)`` may raise a
+    clearer error than the reference would for a call the exercise gets wrong.
+    """
+
+    @functools.wraps(function)
+    def stand_in(*args, **kwargs):
+        if check_args is not None:
+            check_args(*args, **kwargs)
+        watch = sys.getprofile()
+        sys.setprofile(None)
+        try:
+            return function(*args, **kwargs)
+        finally:
+            sys.setprofile(watch)
+
+    if name:
+        stand_in.__name__ = stand_in.__qualname__ = name
+    return stand_in
+
+
+_LIBRARY_DIRS = tuple(sorted({os.path.realpath(path) + os.sep for path in (
+    *(sysconfig.get_paths()[key] for key in ("stdlib", "platstdlib", "purelib", "platlib")),
+    os.path.dirname(os.path.dirname(os.path.abspath(__file__))),   # motionlab itself
+    os.path.dirname(np.__file__))}))
+
+
+def _is_students(code) -> bool:
+    filename = code.co_filename
+    if filename.startswith("<frozen"):
+        return False
+    return not os.path.realpath(filename).startswith(_LIBRARY_DIRS)
+
+
+class _LineCounter:
+    """The student's function, counting the lines of the student's own Python that each call runs.
+
+    A vectorized correlation runs a few lines per kernel entry; a loop over pixels runs at least
+    one per pixel. Counting lines (not seconds) tells them apart whatever the machine's load.
+    """
+
+    def __init__(self, function):
+        self.function = function
+        self.lines = 0
+        functools.update_wrapper(self, function)
+
+    def __call__(self, *args, **kwargs):
+        self.lines = 0
+        students = {}
+
+        def local(frame, event, arg):
+            if event == "line":
+                self.lines += 1
+            return local
+
+        def tracer(frame, event, arg):
+            code = frame.f_code
+            if code not in students:
+                students[code] = _is_students(code)
+            return local if students[code] else None
+
+        previous = sys.gettrace()
+        sys.settrace(tracer)
+        try:
+            return self.function(*args, **kwargs)
+        finally:
+            sys.settrace(previous)
+
+
+def _hint_not_numeric(actual, expected, case):
+    """Not an ndarray of numbers (a list, a bool mask, None): said before any value is compared."""
+    for a in _arrays(actual):
+        if not isinstance(a, np.ndarray):
+            return (f"return NumPy arrays (got {type(a).__name__}): build the result with NumPy operations, "
+                    f"or convert it with np.asarray(..., dtype=np.float64).")
+        if a.dtype.kind not in "iuf":
+            return f"return an array of numbers (got dtype {a.dtype}): float64, as the docstring says."
+    return None
+
+
+def _hint_uint8_only(student, stand_ins=None):
+    """Right on a float copy of the inputs, wrong on the uint8 ones: uint8 arithmetic wrapped around."""
+    run = _with_stand_ins(student, stand_ins) if stand_ins else student
+
+    def hint(actual, expected, case):
+        if not any(isinstance(a, np.ndarray) and a.dtype == np.uint8 for a in case.args) or close(actual, expected):
+            return None
+        as_float = tuple(a.astype(np.float64) if isinstance(a, np.ndarray) and a.dtype == np.uint8 else a
+                         for a in case.args)
+        with np.errstate(all="ignore"):
+            again = run(*as_float, **case.kwargs)
+        if close(again, expected, atol=1e-8):
+            return ("your function is right on a float64 copy of these images but not on the uint8 originals: "
+                    "arithmetic on uint8 arrays wraps around (0 - 1 = 255, 200 + 100 = 44), and a derivative "
+                    "is signed. Convert the images to float64 first (image.astype(np.float64)).")
+        return None
+
+    return hint
 
 def _arrays(value):
     return list(value) if isinstance(value, (tuple, list)) else [value]
@@ -162,6 +277,13 @@ def _hint_shifted(actual, expected, case):
     return None
 
 
+# A loop over pixels runs at least one line of Python per pixel; a vectorized correlation a few
+# lines per kernel entry (9 here), a loop over rows a few per row (48).
+_LOOP_PROBE = "a random 48x64 image, 3x3 kernel (is it vectorized?)"
+_LOOP_PROBE_SHAPE = (48, 64)
+_LOOP_LINES = _LOOP_PROBE_SHAPE[0] * _LOOP_PROBE_SHAPE[1] // 4
+
+
 def correlate2d(student):
     """Check the student's ``correlate2d(image, kernel)`` (same size, reflect-101 borders, float64)."""
     rng = np.random.default_rng(2)
@@ -182,9 +304,13 @@ def correlate2d(student):
         Case("a random 5x8 uint8 image, 5x5 kernel", (rng.integers(0, 256, (5, 8), dtype=np.uint8),
                                                        rng.normal(size=(5, 5)))),
         Case("a 1x1 kernel (identity times 2)", (rng.random((4, 5)), np.array([[2.0]]))),
+        Case(_LOOP_PROBE, (rng.random(_LOOP_PROBE_SHAPE) * 255, asymmetric)),
     ]
+    counted = _LineCounter(student)
     hints = [
+        _hint_not_numeric,
         _hint_too_small,
+        _hint_uint8_only(student),
         _hint_wraps,
         _when_close(_correlate_with(kernel=lambda k: k[::-1, ::-1]),
                     "you flipped the kernel: that is convolution, not correlation. Correlation slides the kernel "
@@ -196,8 +322,113 @@ def correlate2d(student):
         _hint_shifted,
         _hint_dtype,
     ]
-    run_check("correlate2d", student, _ref.correlate2d, cases,
-                     compare=compare_arrays(atol=1e-8), hints=hints, forbidden=_CONVOLUTION_FORBIDDEN)
+    values = compare_arrays(atol=1e-8)
+
+    def compare(actual, expected, case):
+        problem = values(actual, expected, case)
+        if problem or case.label != _LOOP_PROBE or counted.lines <= _LOOP_LINES:
+            return problem
+        return (f"the values are right, but {counted.lines} lines of your Python ran for this one image of "
+                f"{_LOOP_PROBE_SHAPE[0] * _LOOP_PROBE_SHAPE[1]} pixels: your code loops over the pixels. Python "
+                f"runs such a loop one step at a time, each step many times slower than NumPy's compiled "
+                f"whole-array operations (the cell after this check times both), and the rest of this unit "
+                f"filters whole frames and clips with your function. Loop over the kernel's few entries instead: "
+                f"add up kh * kw shifted slices of the padded image, each times its weight "
+                f"(or sum sliding_window_view's windows times the kernel).")
+
+    run_check("correlate2d", counted, _ref.correlate2d, cases,
+              compare=compare, hints=hints, forbidden=_CONVOLUTION_FORBIDDEN)
+
+
+# --------------------------------------------------------------------------- correlate_separable
+
+def _kernel_2d_only(image, kernel, *args, **kwargs):
+    if np.ndim(kernel) != 2:
+        raise ValueError(f"correlate2d takes a 2-D kernel, and yours has shape {np.shape(kernel)}: pass a 1-D "
+                         f"kernel along y as a column of shape (k, 1) and one along x as a row of shape (1, k) "
+                         f"(np.reshape, or k[:, None] and k[None, :]).")
+
+
+class _KernelShapes:
+    """The ``correlate2d`` stand-in for ``correlate_separable``: the reference, noting each kernel's shape."""
+
+    def __init__(self):
+        self.shapes = []
+        self.stand_in = _unwatched(self._correlate, "correlate2d", _kernel_2d_only)
+
+    def _correlate(self, image, kernel, *args, **kwargs):
+        self.shapes.append(np.shape(kernel))
+        return _ref.correlate2d(image, kernel, *args, **kwargs)
+
+
+def _separable_with(combine):
+    """What ``combine(image, column as (k, 1), row as (1, k))`` gives, with the course's correlate2d."""
+
+    def alternative(case):
+        image, column, row = case.args
+        column = np.asarray(column, dtype=np.float64).reshape(-1, 1)
+        row = np.asarray(row, dtype=np.float64).reshape(1, -1)
+        return combine(image, column, row)
+
+    return alternative
+
+
+def correlate_separable(student):
+    """Check the student's ``correlate_separable(image, column_kernel, row_kernel)``: two 1-D passes."""
+    rng = np.random.default_rng(3)
+    column, row = np.array([1.0, 3.0, -2.0]), np.array([-1.0, 0.5, 0.0, 2.0, 1.0])   # neither symmetric
+    cases = [
+        Case("a random 6x8 image, column [1, 3, -2], row [-1, 0.5, 0, 2, 1]", (rng.random((6, 8)) * 255, column, row)),
+        Case("Sobel's factors [1, 2, 1] (along y) and [-1, 0, 1] (along x) on a 5x7 ramp",
+             (np.add.outer(np.arange(5.0) * 10, np.arange(7.0) ** 2), np.array([1.0, 2.0, 1.0]),
+              np.array([-1.0, 0.0, 1.0]))),
+        Case("a random 7x5 uint8 image, the same kernels swapped", (rng.integers(0, 256, (7, 5), dtype=np.uint8),
+                                                                     row, column)),
+        Case("a 1x1 kernel along y, a 3-tap one along x, 4x6", (rng.random((4, 6)), np.array([2.0]),
+                                                                 np.array([1.0, -1.0, 3.0]))),
+        Case("a 1x6 row image", (rng.random((1, 6)) * 10, column, row)),
+    ]
+    spy = _KernelShapes()
+    values = compare_arrays(atol=1e-8)
+
+    def compare(actual, expected, case):
+        shapes, spy.shapes = spy.shapes, []
+        problem = values(actual, expected, case)
+        if problem:
+            return problem
+        square = [shape for shape in shapes if len(shape) == 2 and min(shape) > 1]
+        if square:
+            return (f"the values are right, but you called correlate2d with a {square[0][0]}x{square[0][1]} "
+                    f"kernel: that is the full 2-D filter, kh * kw multiplications per pixel. Filter twice with "
+                    f"1-D kernels instead: the column kernel (shape (kh, 1)) down the rows, then the row kernel "
+                    f"(shape (1, kw)) across the columns of that result: kh + kw multiplications per pixel.")
+        return None
+
+    hints = [
+        _hint_not_numeric,
+        _hint_uint8_only(student, {"correlate2d": spy.stand_in}),
+        _when_close(_separable_with(lambda image, c, r: _ref.correlate2d(_ref.correlate2d(image, r.T), c.T)),
+                    "the two kernels act along the wrong axes: column_kernel runs along y (down the rows, a kernel "
+                    "of shape (kh, 1)) and row_kernel along x (across the columns, shape (1, kw))."),
+        _when_close(_separable_with(lambda image, c, r: _ref.correlate2d(_ref.correlate2d(image, c[::-1]),
+                                                                         r[:, ::-1])),
+                    "you flipped the kernels: that is convolution. Correlation uses each kernel as it is."),
+        _when_close(_separable_with(lambda image, c, r: _ref.correlate2d(image, c) + _ref.correlate2d(image, r)),
+                    "you added the two passes, each run on the original image. The second pass filters the "
+                    "result of the first: the outer-product kernel is one filter after the other."),
+        _when_close(_separable_with(lambda image, c, r: _ref.correlate2d(image, c) * _ref.correlate2d(image, r)),
+                    "you multiplied two passes run on the original image. The second pass filters the result "
+                    "of the first: the outer-product kernel is one filter after the other."),
+        _when_close(_separable_with(lambda image, c, r: _ref.correlate2d(_ref.correlate2d(image, c), c.T)),
+                    "both passes use column_kernel; the second (across the columns) uses row_kernel."),
+        _when_close(_separable_with(lambda image, c, r: _ref.correlate2d(_ref.correlate2d(image, r), r.T)),
+                    "both passes use row_kernel; the first (down the rows) uses column_kernel."),
+        *[_when_close(_separable_with(lambda image, c, r, mode=mode: _ref.correlate2d(_ref.correlate2d(
+            image, c, mode=mode), r, mode=mode)), message) for mode, message in _BORDER_MESSAGES.items()],
+        _hint_dtype,
+    ]
+    run_check("correlate_separable", student, _ref.correlate_separable, cases, compare=compare, hints=hints,
+              forbidden=_CONVOLUTION_FORBIDDEN, stand_ins={"correlate2d": spy.stand_in})
 
 
 # --------------------------------------------------------------------------- sobel / prewitt
@@ -286,22 +517,32 @@ def _gradient_cases(seed):
     ]
 
 
+# The earlier exercises a gradient exercise may call, as the course's versions.
+_FILTER_STAND_INS = {"correlate2d": _unwatched(_ref.correlate2d, check_args=_kernel_2d_only),
+                     "correlate_separable": _unwatched(_ref.correlate_separable)}
+
+
 def sobel_gradients(student):
-    """Check the student's ``sobel_gradients(image)`` -> ``(gx, gy)`` against ``cv2.Sobel``'s definition."""
+    """Check the student's ``sobel_gradients(image)`` -> ``(gx, gy)`` against ``cv2.Sobel``'s definition.
+
+    The student's ``correlate2d`` and ``correlate_separable`` are replaced by the course's while it runs.
+    """
     hints = _gradient_hints(_ref.sobel_gradients, "Sobel", (1.0, 2.0, 1.0), "Prewitt",
                             lambda case: _ref.prewitt_gradients(case.args[0]), 8.0)
+    hints.insert(1, _hint_uint8_only(student, _FILTER_STAND_INS))
     run_check("sobel_gradients", student, _ref.sobel_gradients, _gradient_cases(4),
-                     compare=compare_tuple_of_arrays(("gx", "gy"), atol=1e-9), hints=hints,
-                     forbidden=_CONVOLUTION_FORBIDDEN)
+              compare=compare_tuple_of_arrays(("gx", "gy"), atol=1e-9), hints=[_hint_not_numeric, *hints],
+              forbidden=_CONVOLUTION_FORBIDDEN, stand_ins=_FILTER_STAND_INS)
 
 
 def prewitt_gradients(student):
     """Check the student's ``prewitt_gradients(image)`` -> ``(gx, gy)``."""
     hints = _gradient_hints(_ref.prewitt_gradients, "Prewitt", (1.0, 1.0, 1.0), "Sobel",
                             lambda case: _ref.sobel_gradients(case.args[0]), 6.0)
+    hints.insert(1, _hint_uint8_only(student, _FILTER_STAND_INS))
     run_check("prewitt_gradients", student, _ref.prewitt_gradients, _gradient_cases(5),
-                     compare=compare_tuple_of_arrays(("gx", "gy"), atol=1e-9), hints=hints,
-                     forbidden=_CONVOLUTION_FORBIDDEN)
+              compare=compare_tuple_of_arrays(("gx", "gy"), atol=1e-9), hints=[_hint_not_numeric, *hints],
+              forbidden=_CONVOLUTION_FORBIDDEN, stand_ins=_FILTER_STAND_INS)
 
 
 # --------------------------------------------------------------------------- magnitude
@@ -425,6 +666,19 @@ def _hint_atan(actual, expected, case):
     return None
 
 
+def _hint_angle_precision(actual, expected, case):
+    """Not float64: np.arctan2 of int16 or float32 inputs computes in float32. Said before any formula hint."""
+    if not isinstance(actual, np.ndarray) or actual.shape != np.shape(expected) or actual.dtype == np.float64:
+        return None
+    given = " and ".join(sorted({str(np.asarray(a).dtype) for a in case.args[:2]}))
+    if actual.dtype.kind == "f" and np.all(_angle_error(actual, expected)[np.isfinite(actual)] < 1e-5):
+        return (f"your angles are right, but only to {actual.dtype} precision: np.arctan2 of {given} arrays "
+                f"computes in {actual.dtype} (about 7 digits). Convert gx and gy to float64 before the "
+                f"arctangent (gx.astype(np.float64)) and return float64.")
+    return (f"return float64 angles (got {actual.dtype}, from {given} inputs): convert gx and gy to float64 "
+            f"before the arctangent (gx.astype(np.float64)).")
+
+
 def gradient_orientation(student):
     """Check the student's ``gradient_orientation(gx, gy)`` = atan2(gy, gx) in radians (modulo 2π)."""
     rng = np.random.default_rng(7)
@@ -438,6 +692,8 @@ def gradient_orientation(student):
              (np.array([[1020, -300, 5], [-1020, 0, 700]], np.int16), np.array([[4, 1020, -900], [8, -1020, 0]], np.int16))),
     ]
     hints = [
+        _hint_not_numeric,
+        _hint_angle_precision,
         _hint_atan,
         _angles_equal(lambda c: np.arctan2(_float_pair(c)[0], _float_pair(c)[1]),
                       "the arguments of np.arctan2 are swapped: it is np.arctan2(gy, gx), y first."),
@@ -453,3 +709,140 @@ def gradient_orientation(student):
     ]
     run_check("gradient_orientation", student, _ref.gradient_orientation, cases,
                      compare=_compare_angles, hints=hints, forbidden=_MAGNITUDE_FORBIDDEN)
+
+
+# --------------------------------------------------------------------------- gaussian_kernel
+
+def _sampled_gaussian(radius, sigma_of_exponent, centre=None, normalise=True):
+    offsets = np.arange(2 * radius + 1) - (radius if centre is None else centre)
+    weights = np.exp(-offsets ** 2 / sigma_of_exponent)
+    return weights / weights.sum() if normalise else weights
+
+
+def _hint_kernel_size(actual, expected, case):
+    if not isinstance(actual, np.ndarray) or actual.ndim != 1 or actual.size == np.size(expected):
+        return None
+    sigma = case.args[0]
+    return (f"your kernel has {actual.size} taps; for sigma = {sigma:g} it needs 2 * ceil(3 * sigma) + 1 = "
+            f"{np.size(expected)}: a radius of ceil(3 sigma) pixels on each side of the centre, so that the "
+            f"kernel reaches 3 sigma (rounding 3 sigma down or to the nearest integer cuts the tails short).")
+
+
+def _hint_gaussian_shape(actual, expected, case):
+    if isinstance(actual, np.ndarray) and actual.ndim == 2:
+        return (f"return the 1-D kernel, shape ({np.size(expected)},), not a 2-D one {actual.shape}: the 2-D "
+                f"Gaussian is the outer product of two 1-D ones, and the smoothing applies them separably.")
+    return None
+
+
+def _hint_not_normalised(actual, expected, case):
+    if not isinstance(actual, np.ndarray) or actual.shape != np.shape(expected) or close(actual, expected, 1e-10):
+        return None
+    total = float(np.sum(actual))
+    if total > 0 and close(actual / total, expected, atol=1e-10):
+        return (f"the shape is right but the weights add up to {total:.6g}, not 1, so the smoothing would change "
+                f"the image's brightness. Divide by their sum (the continuous 1 / (sigma sqrt(2 pi)) is not "
+                f"exactly right for the sampled, truncated kernel).")
+    return None
+
+
+def gaussian_kernel(student):
+    """Check the student's ``gaussian_kernel(sigma)``: the sampled, normalised 1-D Gaussian of radius ceil(3 sigma)."""
+    cases = [Case(f"sigma = {sigma:g}", (sigma,)) for sigma in (1.0, 0.5, 2.0, 1.4, 0.3, 3.3)]
+
+    def radius(case):
+        return int(np.ceil(3 * case.args[0]))
+
+    hints = [
+        _hint_not_numeric,
+        _hint_gaussian_shape,
+        _hint_kernel_size,
+        _hint_not_normalised,
+        _when_close(lambda c: _sampled_gaussian(radius(c), c.args[0] ** 2),
+                    "your Gaussian is too narrow, sigma / sqrt(2): the exponent is -x**2 / (2 sigma**2)."),
+        _when_close(lambda c: _sampled_gaussian(radius(c), 2 * c.args[0]),
+                    "sigma is not squared in your exponent: it is -x**2 / (2 sigma**2)."),
+        _when_close(lambda c: _sampled_gaussian(radius(c), 2 * c.args[0] ** 2, centre=0),
+                    "your peak is at the first tap: the offsets must run from -radius to +radius, so that the "
+                    "centre tap (index radius) is the largest."),
+        _hint_dtype,
+    ]
+    run_check("gaussian_kernel", student, lambda sigma: _ref.gaussian_kernel(sigma), cases,
+              compare=compare_arrays(atol=1e-12), hints=hints,
+              forbidden=["cv2.getGaussianKernel", "cv2.GaussianBlur", "scipy.signal", "scipy.ndimage", "scipy.stats",
+                         "motionlab.filters"])
+
+
+# --------------------------------------------------------------------------- moving_edges
+
+def _sigma_positive(sigma, *args, **kwargs):
+    if not np.isscalar(sigma) or sigma <= 0:
+        raise ValueError(f"gaussian_kernel({sigma!r}): a Gaussian needs sigma > 0. With sigma = 0, moving_edges "
+                         f"does no smoothing at all: skip that step.")
+
+
+_EDGE_STAND_INS = {
+    **_FILTER_STAND_INS,
+    "gaussian_kernel": _unwatched(_ref.gaussian_kernel, check_args=_sigma_positive),
+    "sobel_gradients": _unwatched(_ref.sobel_gradients),
+    "gradient_magnitude": _unwatched(_ref.gradient_magnitude),
+}
+
+
+def _edges_with(temporal=lambda prev, cur: np.abs(cur - prev), gradient_of="current", scale=1 / 8, smooth="both"):
+    """A variant of the moving-edge product, for the hints."""
+
+    def alternative(case):
+        previous, current = (np.asarray(a, dtype=np.float64) for a in case.args[:2])
+        sigma = case.kwargs.get("sigma", case.args[2] if len(case.args) > 2 else 1.0)
+        if sigma > 0 and smooth in ("both", "current"):
+            current = _ref.gaussian_smooth(current, sigma)
+        if sigma > 0 and smooth == "both":
+            previous = _ref.gaussian_smooth(previous, sigma)
+        image = {"current": current, "previous": previous, "difference": current - previous}[gradient_of]
+        return temporal(previous, current) * _ref.gradient_magnitude(*_ref.sobel_gradients(image)) * scale
+
+    return alternative
+
+
+def moving_edges(student):
+    """Check the student's ``moving_edges(previous, current, sigma)`` = |It| * |grad I| / 8 on smoothed frames.
+
+    The student's ``gaussian_kernel``, ``correlate_separable``, ``sobel_gradients`` and
+    ``gradient_magnitude`` are replaced by the course's while it runs.
+    """
+    rng = np.random.default_rng(8)
+    square = np.full((2, 12, 14), 40, np.uint8)
+    square[0, 3:8, 3:8] = 220
+    square[1, 3:8, 5:10] = 220                       # a bright square moved 2 px right
+    cases = [
+        Case("random 7x9 frames, sigma = 1", (rng.random((7, 9)) * 255, rng.random((7, 9)) * 255, 1.0)),
+        Case("a bright uint8 square moving 2 px right, sigma = 1", (square[0], square[1], 1.0)),
+        Case("the same square, sigma = 0 (no smoothing)", (square[0], square[1], 0.0)),
+        Case("random 10x6 frames, sigma = 0.7", (rng.random((10, 6)) * 100, rng.random((10, 6)) * 100, 0.7)),
+        Case("two equal frames (nothing moves), sigma = 1", (square[0], square[0].copy(), 1.0)),
+    ]
+    hints = [
+        _hint_not_numeric,
+        _hint_uint8_only(student, _EDGE_STAND_INS),
+        _when_close(_edges_with(scale=1.0),
+                    "your product is 8 times too large: Sobel is unnormalised (a unit ramp gives 8). Divide the "
+                    "gradient magnitude by 8, so that it is in gray levels per pixel as I_t is per frame."),
+        _when_close(_edges_with(temporal=lambda prev, cur: cur - prev),
+                    "your result is negative where the frame got darker: take the absolute value of I_t. The "
+                    "moving-edge strength is |I_t| times the gradient magnitude."),
+        _when_close(_edges_with(gradient_of="previous"),
+                    "you took the gradient of the previous frame; take it of the current one (smoothed)."),
+        _when_close(_edges_with(gradient_of="difference"),
+                    "that is the Sobel magnitude of the difference image, times |I_t|. The spatial gradient is "
+                    "the current frame's: an edge that moves has a gradient in the frame and a change in time."),
+        _when_close(_edges_with(smooth="none"),
+                    "you did not smooth the frames: with sigma > 0, smooth both frames with the Gaussian "
+                    "(your gaussian_kernel, applied separably) before taking I_t and the gradient."),
+        _when_close(_edges_with(smooth="current"),
+                    "you smoothed only the current frame: smooth both, or I_t mixes a smoothed frame with a raw one."),
+        _hint_dtype,
+    ]
+    run_check("moving_edges", student, lambda previous, current, sigma=1.0: _ref.moving_edges(
+        previous, current, sigma=sigma), cases, compare=compare_arrays(atol=1e-8, rtol=1e-10), hints=hints,
+              forbidden=_CONVOLUTION_FORBIDDEN + ["cv2.GaussianBlur", "cv2.absdiff"], stand_ins=_EDGE_STAND_INS)
