@@ -155,9 +155,25 @@ correlate_separable = separable_by_slices
 sobel_gradients = sliced_sobel
 gradient_magnitude = good_magnitude
 gaussian_kernel = gaussian_by_formula
+gradient_orientation = good_orientation
+
+
+def orientation_error_by_doubling(gradients, theta, wavelength):
+    y, x = np.mgrid[0:64, 0:64]
+    gx, gy = gradients(100 * np.sin(2 * np.pi * (x * np.cos(theta) + y * np.sin(theta)) / wavelength))
+    error = np.abs(np.angle(np.exp(2j * (gradient_orientation(gx, gy) - theta)))) / 2
+    return np.median(error[4:-4, 4:-4])
+
+
+def orientation_error_by_modulo(gradients, theta, wavelength):
+    y, x = np.mgrid[0:64, 0:64].astype(float)
+    grating = 100 * np.sin(2 * np.pi * (np.cos(theta) * x + np.sin(theta) * y) / wavelength)
+    difference = np.mod(gradient_orientation(*gradients(grating)) - theta, np.pi)
+    return float(np.median(np.minimum(difference, np.pi - difference)[4:60, 4:60]))
 
 CASE_COUNTS = {"correlate2d": 10, "correlate_separable": 5, "sobel_gradients": 9, "prewitt_gradients": 9,
-               "gradient_magnitude": 5, "gradient_orientation": 4, "gaussian_kernel": 6, "moving_edges": 5}
+               "gradient_magnitude": 5, "gradient_orientation": 4, "orientation_error": 5, "gaussian_kernel": 6,
+               "moving_edges": 5}
 
 
 @pytest.mark.parametrize("name,student", [
@@ -168,6 +184,7 @@ CASE_COUNTS = {"correlate2d": 10, "correlate_separable": 5, "sobel_gradients": 9
     ("prewitt_gradients", good_prewitt),
     ("gradient_magnitude", good_magnitude), ("gradient_magnitude", lambda gx, gy: np.hypot(gx.astype(np.float64), gy.astype(np.float64))),
     ("gradient_orientation", good_orientation), ("gradient_orientation", orientation_0_to_2pi),
+    ("orientation_error", orientation_error_by_doubling), ("orientation_error", orientation_error_by_modulo),
     ("gaussian_kernel", gaussian_by_formula), ("gaussian_kernel", gaussian_by_linspace),
     ("moving_edges", moving_edges_on_earlier_exercises), ("moving_edges", moving_edges_smoothing_the_difference),
 ])
@@ -646,12 +663,52 @@ def test_moving_edges_mistakes_are_named(student, hint):
         checks.moving_edges(student)
 
 
-@pytest.mark.parametrize("name", ["correlate_separable", "gaussian_kernel", "moving_edges"])
+@pytest.mark.parametrize("name", ["correlate_separable", "gaussian_kernel", "moving_edges", "orientation_error"])
 def test_new_checks_run_in_under_two_seconds(name):
     import time
     good = {"correlate_separable": separable_by_two_passes, "gaussian_kernel": gaussian_by_formula,
-            "moving_edges": moving_edges_on_earlier_exercises}[name]
+            "moving_edges": moving_edges_on_earlier_exercises, "orientation_error": orientation_error_by_doubling}[name]
     getattr(checks, name)(good)                      # imports and first-call costs out of the way
     start = time.perf_counter()
     getattr(checks, name)(good)
     assert time.perf_counter() - start < 2.0
+
+
+def orientation_error_with(modulo=np.pi, border=4, statistic=np.median, swapped=False, signed=False, scale=1.0,
+                           whole=False):
+    def student(gradients, theta, wavelength):
+        y, x = np.mgrid[0:64, 0:64]
+        along = x * np.sin(theta) + y * np.cos(theta) if swapped else x * np.cos(theta) + y * np.sin(theta)
+        gx, gy = gradients(100 * np.sin(2 * np.pi * along / wavelength))
+        turns = 2 * np.pi / modulo
+        error = np.angle(np.exp(1j * turns * (gradient_orientation(gx, gy) - theta))) / turns
+        error = error if signed else np.abs(error)
+        if whole:
+            return error
+        return statistic(error[border:64 - border, border:64 - border]) * scale
+    return student
+
+
+@pytest.mark.parametrize("student,hint", [
+    (orientation_error_with(modulo=2 * np.pi), "modulo 2 pi"),
+    (orientation_error_with(scale=2.0), "twice the expected"),
+    (orientation_error_with(scale=180 / np.pi), "those are degrees"),
+    (orientation_error_with(swapped=True), "grating runs in the wrong direction"),
+    (orientation_error_with(signed=True), "absolute value"),
+    (orientation_error_with(whole=True), "return one number"),
+    (lambda g, t, w: __import__("motionlab").filters.orientation_error(g, t, w), "calls motionlab.filters"),
+])
+def test_orientation_error_mistakes_are_named(student, hint):
+    with pytest.raises(AssertionError, match=hint):
+        checks.orientation_error(student)
+
+
+def test_orientation_error_uses_the_course_gradient_orientation(capsys):
+    namespace = {"np": np, "gradient_orientation": lambda gx, gy: np.arctan2(gx, gy)}   # the student's, wrong
+    exec("def orientation_error(gradients, theta, wavelength):\n"
+         "    y, x = np.mgrid[0:64, 0:64]\n"
+         "    gx, gy = gradients(100 * np.sin(2 * np.pi * (x * np.cos(theta) + y * np.sin(theta)) / wavelength))\n"
+         "    error = np.abs(np.angle(np.exp(2j * (gradient_orientation(gx, gy) - theta)))) / 2\n"
+         "    return np.median(error[4:-4, 4:-4])\n", namespace)
+    checks.orientation_error(namespace["orientation_error"])
+    assert capsys.readouterr().out == "orientation_error: 5 cases passed\n"

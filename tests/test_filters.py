@@ -278,6 +278,52 @@ def test_smoothing_lowers_noise_by_the_kernel_norm():
     assert F.gaussian_smooth(noise, 1.5)[10:-10, 10:-10].std() == pytest.approx(expected_std, rel=0.05)
 
 
+# --------------------------------------------------------------------------- orientation error
+
+def cv2_sobel(image):
+    return cv2.Sobel(image, cv2.CV_64F, 1, 0, ksize=3), cv2.Sobel(image, cv2.CV_64F, 0, 1, ksize=3)
+
+
+def cv2_scharr(image):
+    return cv2.Scharr(image, cv2.CV_64F, 1, 0), cv2.Scharr(image, cv2.CV_64F, 0, 1)
+
+
+@pytest.mark.parametrize("theta,wavelength", [(0.3, 4.0), (1.0, 6.5), (2.5, 8.0), (-0.7, 16.0)])
+def test_orientation_error_matches_opencv_sobel_and_a_modulo_by_hand(theta, wavelength):
+    y, x = np.mgrid[0:64, 0:64].astype(np.float64)
+    grating = 100 * np.sin(2 * np.pi * (x * np.cos(theta) + y * np.sin(theta)) / wavelength)
+    gx, gy = cv2_sobel(grating)
+    phase = np.arctan2(gy, gx)                                 # cv2.phase is accurate to about 0.3 degrees only
+    difference = np.mod(phase - theta, np.pi)                  # the line's angle, modulo pi
+    error = np.minimum(difference, np.pi - difference)[4:-4, 4:-4]
+    assert F.orientation_error(F.sobel_gradients, theta, wavelength) == pytest.approx(np.median(error), abs=1e-9)
+
+
+@pytest.mark.parametrize("theta", [0.0, np.pi / 2, np.pi, -np.pi / 2])
+def test_orientation_error_is_zero_on_axis_gratings(theta):
+    for gradients in (F.sobel_gradients, F.prewitt_gradients):
+        assert F.orientation_error(gradients, theta, 5.0) < 1e-12
+
+
+def test_scharr_is_more_isotropic_than_sobel_than_prewitt():
+    """The ordering that Jahne, Scharr and Korkel report, on a short wavelength between the axes."""
+    for theta in (np.pi / 8, np.pi / 6, 3 * np.pi / 8):
+        errors = [F.orientation_error(g, theta, 4.0) for g in (cv2_scharr, F.sobel_gradients, F.prewitt_gradients)]
+        assert errors[0] < errors[1] < errors[2], errors
+
+
+@pytest.mark.parametrize("kwargs,error,word", [
+    ({"gradients": "sobel"}, TypeError, "gradients"),
+    ({"wavelength": 2.0}, ValueError, "wavelength"),
+    ({"theta": "north"}, TypeError, "theta"),
+    ({"size": 8}, ValueError, "size"),
+])
+def test_orientation_error_bad_input_names_the_argument(kwargs, error, word):
+    arguments = {"gradients": F.sobel_gradients, "theta": 0.5, "wavelength": 6.0, **kwargs}
+    with pytest.raises(error, match=word):
+        F.orientation_error(arguments.pop("gradients"), arguments.pop("theta"), arguments.pop("wavelength"), **arguments)
+
+
 # --------------------------------------------------------------------------- moving edges, SNR
 
 def test_moving_edges_light_up_only_where_an_edge_moves():

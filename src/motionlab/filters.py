@@ -55,6 +55,7 @@ __all__ = [
     "prewitt_gradients",
     "gradient_magnitude",
     "gradient_orientation",
+    "orientation_error",
     "gaussian_kernel",
     "gaussian_smooth",
     "moving_edges",
@@ -441,6 +442,66 @@ def gradient_orientation(gx, gy, *, degrees: bool = False) -> np.ndarray:
     same_shape(gx, gy, "gx", "gy")
     theta = np.arctan2(gy, gx)
     return np.degrees(theta) if degrees else theta
+
+
+def orientation_error(gradients, theta, wavelength, *, size: int = 64, border: int = 4) -> float:
+    r"""Median orientation error of a gradient filter on a sinusoidal grating of known direction, in radians.
+
+    The grating
+
+    .. math::
+
+        I(x, y) = 100 \sin\!\left(\frac{2\pi\,(x\cos\theta + y\sin\theta)}{\lambda}\right)
+
+    has its gradient along :math:`\pm(\cos\theta, \sin\theta)` everywhere (the sign flips
+    with the slope of the sine), so the measured orientation
+    :math:`\hat\theta = \operatorname{atan2}(g_y, g_x)` should equal θ modulo π. The error
+    at a pixel is the angle between the two lines,
+
+    .. math::
+
+        e = \tfrac12 \left| \arg e^{2i(\hat\theta - \theta)} \right| \in [0, \pi/2],
+
+    and the result is its median over the pixels at least ``border`` pixels from the edge of
+    the image (where the border mode does not reach). A perfectly isotropic filter gives 0 at
+    every θ; the error of a 3x3 filter grows as the wavelength shrinks towards 2 pixels.
+
+    Parameters
+    ----------
+    gradients : callable
+        ``gradients(image) -> (gx, gy)``, such as :func:`sobel_gradients`.
+    theta : float
+        Direction of the grating's gradient in radians, from +x towards +y (down).
+    wavelength : float
+        Period of the grating in pixels, > 2 (shorter periods alias).
+    size : int
+        The grating is ``size x size`` pixels, ``size > 2 * border``.
+    border : int
+        Pixels left out along each side.
+
+    Returns
+    -------
+    float
+        The median error in radians, in [0, π/2].
+
+    References
+    ----------
+    .. [5] B. Jähne, H. Scharr and S. Körkel, "Principles of filter design", in Handbook of
+       Computer Vision and Applications, vol. 2, Academic Press, 1999 (the orientation error
+       of gradient filters on gratings).
+    """
+    if not callable(gradients):
+        raise TypeError(f"gradients must be a function image -> (gx, gy), got {type(gradients).__name__}")
+    theta = check_number(theta, "theta")
+    wavelength = check_number(wavelength, "wavelength", low=2, low_inclusive=False)
+    border = check_positive_int(border, "border", minimum=0)
+    size = check_positive_int(size, "size", minimum=2 * border + 1)
+    y, x = np.mgrid[0:size, 0:size].astype(np.float64)
+    grating = 100.0 * np.sin(2 * np.pi * (x * np.cos(theta) + y * np.sin(theta)) / wavelength)
+    gx, gy = gradients(grating)
+    error = np.abs(np.angle(np.exp(2j * (gradient_orientation(gx, gy) - theta)))) / 2
+    inside = (slice(border, size - border),) * 2
+    return float(np.median(error[inside]))
 
 
 # --------------------------------------------------------------------------- smoothing

@@ -40,7 +40,7 @@ from .. import filters as _ref
 from ._core import Case, _with_stand_ins, close, compare_arrays, compare_tuple_of_arrays, hint_transposed, run_check
 
 __all__ = ["correlate2d", "correlate_separable", "sobel_gradients", "prewitt_gradients", "gradient_magnitude",
-           "gradient_orientation", "gaussian_kernel", "moving_edges"]
+           "gradient_orientation", "orientation_error", "gaussian_kernel", "moving_edges"]
 
 _CONVOLUTION_FORBIDDEN = ["cv2.filter2D", "cv2.sepFilter2D", "cv2.Sobel", "cv2.Scharr", "cv2.spatialGradient",
                           "cv2.Laplacian", "scipy.ndimage", "scipy.signal", "skimage.filters",
@@ -846,3 +846,84 @@ def moving_edges(student):
     run_check("moving_edges", student, lambda previous, current, sigma=1.0: _ref.moving_edges(
         previous, current, sigma=sigma), cases, compare=compare_arrays(atol=1e-8, rtol=1e-10), hints=hints,
               forbidden=_CONVOLUTION_FORBIDDEN + ["cv2.GaussianBlur", "cv2.absdiff"], stand_ins=_EDGE_STAND_INS)
+
+
+# --------------------------------------------------------------------------- orientation_error
+
+_SOBEL = _unwatched(_ref.sobel_gradients, "sobel_gradients")
+_PREWITT = _unwatched(_ref.prewitt_gradients, "prewitt_gradients")
+
+
+def _grating_error(*, modulo=np.pi, swapped=False, signed=False, scale=1.0):
+    """A variant of the orientation-error measurement, for the hints."""
+
+    def alternative(case):
+        gradients, theta, wavelength = case.args
+        y, x = np.mgrid[0:64, 0:64].astype(np.float64)
+        along = x * np.sin(theta) + y * np.cos(theta) if swapped else x * np.cos(theta) + y * np.sin(theta)
+        gx, gy = gradients(100 * np.sin(2 * np.pi * along / wavelength))
+        turns = 2 * np.pi / modulo
+        error = np.angle(np.exp(1j * turns * (np.arctan2(gy, gx) - theta))) / turns
+        error = error if signed else np.abs(error)
+        return float(np.median(error[4:-4, 4:-4])) * scale
+
+    return alternative
+
+
+def _hint_scalar(actual, expected, case):
+    if isinstance(actual, np.ndarray) and actual.size > 1:
+        return (f"return one number, the median error over the pixels (got an array of shape {actual.shape}): "
+                f"np.median of the errors inside the border.")
+    return None
+
+
+def orientation_error(student):
+    """Check the student's ``orientation_error(gradients, theta, wavelength)``, in radians.
+
+    The student's ``gradient_orientation`` is replaced by the course's while it runs.
+    """
+    cases = [Case(f"{name}, theta = {degrees} degrees, wavelength {wavelength} px",
+                  (gradients, np.radians(degrees), float(wavelength)))
+             for name, gradients, degrees, wavelength in [("Sobel", _SOBEL, 30, 5), ("Prewitt", _PREWITT, 60, 6),
+                                                          ("Sobel", _SOBEL, 110, 8), ("Prewitt", _PREWITT, 20, 4),
+                                                          ("Sobel", _SOBEL, 0, 5)]]
+    # On a grating the error is the same at every pixel inside the border (a linear filter of a sinusoid
+    # is a sinusoid in phase with it): the cases are chosen so that an angle compared modulo 2 pi, or a
+    # signed error, changes the median.
+
+    def compare(actual, expected, case):
+        if isinstance(actual, np.ndarray) and actual.ndim == 0:
+            actual = float(actual)
+        if not isinstance(actual, (float, np.floating)) or isinstance(actual, bool):
+            return f"expected a float (the median error in radians), got {type(actual).__name__}"
+        if not abs(actual - expected) <= 1e-9:
+            return f"expected {expected:.6g} rad, got {actual:.6g}"
+        return None
+
+    def when(alternative, message):
+        def hint(actual, expected, case):
+            if not isinstance(actual, (float, np.floating, int)) or isinstance(actual, bool):
+                return None
+            return message if abs(float(actual) - alternative(case)) <= 1e-9 else None
+        return hint
+
+    hints = [
+        _hint_scalar,
+        when(_grating_error(modulo=2 * np.pi),
+             "you compared the angles modulo 2 pi. Where the sine falls its gradient points the other way, along "
+             "theta + pi, which is the same direction of the grating: compare the angles modulo pi "
+             "(the error lies in [0, pi/2])."),
+        when(_grating_error(scale=2.0),
+             "your error is twice the expected one: doubling the angle makes the comparison modulo pi, so "
+             "halve the angle you get back."),
+        when(_grating_error(scale=180 / np.pi), "those are degrees; return radians."),
+        when(_grating_error(swapped=True),
+             "your grating runs in the wrong direction: its gradient must point along (cos theta, sin theta), "
+             "so the sine's argument is 2 pi (x cos theta + y sin theta) / wavelength, x being the column."),
+        when(_grating_error(signed=True), "the error is the size of the angle between the directions: take its "
+                                          "absolute value before the median."),
+    ]
+    run_check("orientation_error", student, lambda gradients, theta, wavelength: _ref.orientation_error(
+        _unwatched(gradients), theta, wavelength), cases, compare=compare, hints=hints,
+              forbidden=["cv2.phase", "cv2.cartToPolar", "motionlab.filters"],
+              stand_ins={"gradient_orientation": _unwatched(_ref.gradient_orientation)})
