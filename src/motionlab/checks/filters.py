@@ -1,6 +1,6 @@
 """Checks for unit 2, differential filters: ``correlate2d``, ``correlate_separable``,
 ``sobel_gradients`` (and ``prewitt_gradients``), ``gradient_magnitude``,
-``gradient_orientation``, ``gaussian_kernel`` and ``moving_edges``.
+``gradient_orientation``, ``orientation_error``, ``gaussian_kernel`` and ``moving_edges``.
 
 What each exercise may use: NumPy (``np.pad``, slicing,
 ``np.lib.stride_tricks.sliding_window_view``, ``np.hypot``, ``np.arctan2``). The
@@ -22,7 +22,9 @@ in seconds), a missing or extra normalisation, Sobel and Prewitt weights confuse
 the central difference without the smoothing; for the separable filter the 1-D
 kernels on the wrong axes, passes added instead of chained, and the full 2-D
 kernel; for the orientation float32 precision (before any formula hint),
-``arctan(gy / gx)``, swapped arguments, degrees and a y-up sign; for the Gaussian
+``arctan(gy / gx)``, swapped arguments, degrees and a y-up sign; for the orientation
+error angles compared modulo 2π instead of π, the doubled angle not halved, a signed
+error, degrees, and a grating turned the wrong way; for the Gaussian
 the size, the normalisation, the exponent and the centre; for moving edges the
 factor 8, a signed I_t, the gradient of the wrong image, and missing smoothing.
 """
