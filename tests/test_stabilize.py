@@ -80,3 +80,47 @@ def test_bad_input_is_named():
         st.camera_path(np.zeros((3, 3, 3)))
     with pytest.raises(ValueError, match="same length"):
         st.stabilize_frames(np.zeros((2, 4, 4), np.uint8), np.zeros((3, 2, 3)))
+
+
+def test_params_to_matrix_is_opencvs_rotation_about_the_centre_plus_the_shift():
+    import cv2
+
+    H, W = SIZE
+    for dx, dy, angle in [(1.5, -2.0, 0.7), (0.0, 0.0, -3.0)]:
+        expected = cv2.getRotationMatrix2D(((W - 1) / 2, (H - 1) / 2), angle, 1.0) + [[0, 0, dx], [0, 0, dy]]
+        assert np.allclose(st.params_to_matrix(np.array([dx, dy, angle]), SIZE), expected)
+
+
+def test_stabilizing_corrections_move_each_frame_onto_the_smooth_camera():
+    """W_t C_t p = S_t p for points p, applied with OpenCV, S_t the smoothed path's camera."""
+    import cv2
+
+    rng = np.random.default_rng(3)
+    T = 25
+    params = np.column_stack([-0.5 * np.arange(T), np.zeros(T), np.zeros(T)]) + rng.uniform(-3, 3, (T, 3))
+    path = camera_matrix(params, SIZE)
+    corrections = st.stabilizing_corrections(path, SIZE, radius=4)
+    smoothed = st.moving_average(params, 4)
+    points = rng.uniform(0, 200, (10, 1, 2))
+    H, W = SIZE
+    for t in range(T):
+        smooth = cv2.getRotationMatrix2D(((W - 1) / 2, (H - 1) / 2), smoothed[t, 2], 1.0)
+        smooth[:, 2] += smoothed[t, :2]
+        assert np.allclose(cv2.transform(cv2.transform(points, path[t]), corrections[t]), cv2.transform(points, smooth))
+    # A straight pan needs no correction.
+    pan = camera_matrix(np.column_stack([-0.5 * np.arange(T), 0.2 * np.arange(T), np.zeros(T)]), SIZE)
+    assert np.allclose(st.stabilizing_corrections(pan, SIZE, radius=4), np.tile(np.eye(2, 3), (T, 1, 1)))
+    with pytest.raises(ValueError, match="path must have shape"):
+        st.stabilizing_corrections(np.zeros((3, 3, 3)), SIZE)
+
+
+def test_steady_state_gain_solves_the_riccati_equation():
+    from scipy.linalg import solve_discrete_are
+
+    F = np.array([[1.0, 1.0], [0.0, 1.0]])
+    H = np.array([[1.0, 0.0]])
+    for process_var, measurement_var in [(0.01, 4.0), (1.0, 1.0)]:
+        Q = process_var * np.array([[0.25, 0.5], [0.5, 1.0]])   # discrete white-noise acceleration, dt = 1
+        P = solve_discrete_are(F.T, H.T, Q, np.array([[measurement_var]]))  # the predicted covariance
+        K = P @ H.T / (H @ P @ H.T + measurement_var)
+        assert np.allclose(st.steady_state_gain(process_var, measurement_var), K[:, 0], atol=1e-9)

@@ -76,3 +76,84 @@ def test_iou_matrix_rejects_malformed_boxes_by_name():
         track.iou_matrix([[0, 0, 1]], [[0, 0, 1, 1]])
     with pytest.raises(ValueError, match="boxes_b must hold finite boxes with w >= 0"):
         track.iou_matrix([[0, 0, 1, 1]], [[0, 0, -1, 1]])
+
+
+# ------------------------------------------------------------------ one association step, the flow in a box
+
+def _brute_force_association(predicted, detected, min_iou):
+    """Every one-to-one pairing of the smaller side tried; the best total IoU, then the gate."""
+    from itertools import permutations
+
+    iou = np.array([[box_iou(p, d) for d in detected] for p in predicted]).reshape(len(predicted), len(detected))
+    n, m = iou.shape
+    best, best_pairs = -1.0, []
+    if n <= m:
+        for chosen in permutations(range(m), n):
+            total = sum(iou[i, j] for i, j in enumerate(chosen))
+            if total > best:
+                best, best_pairs = total, list(enumerate(chosen))
+    else:
+        for chosen in permutations(range(n), m):
+            total = sum(iou[i, j] for j, i in enumerate(chosen))
+            if total > best:
+                best, best_pairs = total, [(i, j) for j, i in enumerate(chosen)]
+    return sorted((i, j) for i, j in best_pairs if iou[i, j] >= min_iou)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_associate_equals_the_brute_force_optimum(seed):
+    from motionlab.track import associate
+
+    rng = np.random.default_rng(seed)
+    predicted = np.column_stack([rng.uniform(0, 40, (4, 2)), rng.uniform(8, 20, (4, 2))])
+    detected = np.column_stack([rng.uniform(0, 40, (5, 2)), rng.uniform(8, 20, (5, 2))])
+    matches, tracks, detections = associate(predicted, detected, min_iou=0.2)
+    assert matches == _brute_force_association(predicted, detected, 0.2)
+    assert tracks == sorted(set(range(4)) - {i for i, _ in matches})
+    assert detections == sorted(set(range(5)) - {j for _, j in matches})
+
+
+def test_associate_beats_greedy_and_keeps_the_gate_inclusive():
+    from motionlab.track import associate
+
+    # Track 0 overlaps both detections, track 1 only detection 0: greedy gives track 0 detection 0
+    # and leaves track 1 alone; the optimum pairs 0-1 and 1-0.
+    predicted = [(0, 0, 10, 10), (-6, 0, 10, 10)]
+    detected = [(-3, 0, 10, 10), (3, 0, 10, 10)]
+    assert associate(predicted, detected, min_iou=0.3)[0] == [(0, 1), (1, 0)]
+    # IoU exactly 0.5 passes a gate of 0.5, and fails one just above it.
+    assert associate([(0, 0, 10, 10)], [(0, 0, 10, 5)], min_iou=0.5) == ([(0, 0)], [], [])
+    assert associate([(0, 0, 10, 10)], [(0, 0, 10, 5)], min_iou=0.51) == ([], [0], [0])
+    assert associate([(0, 0, 10, 10)], [], min_iou=0.3) == ([], [0], [])
+    with pytest.raises(ValueError, match="min_iou"):
+        associate([(0, 0, 1, 1)], [(0, 0, 1, 1)], min_iou=1.5)
+
+
+def test_box_motion_reads_a_generated_flow():
+    from motionlab.track import box_motion
+
+    U, V = np.zeros((40, 60)), np.zeros((40, 60))
+    U[10:30, 20:44], V[10:30, 20:44] = 3.0, -4.0      # the object: 20 x 24 pixels of (3, -4)
+    U[12, 22] = np.nan                               # one unknown pixel
+    speed, direction = box_motion(U, V, (16, 8, 32, 24))  # the box holds background too, under half of it
+    assert speed == pytest.approx(5.0)
+    assert direction == pytest.approx(np.degrees(np.arctan2(-4.0, 3.0)))
+    assert box_motion(U, V, (50, 30, 30, 30)) == (0.0, 0.0)   # clipped to the still corner
+    assert all(np.isnan(box_motion(U, V, (100, 100, 5, 5))))   # entirely outside
+    with pytest.raises(ValueError, match="U and V"):
+        box_motion(U, V[:, :5], (0, 0, 2, 2))
+
+
+def test_box_motion_gives_the_vehicles_speed_on_the_road_scene():
+    """Horn-Schunck's flow inside each true box of the slow lane, against the scene's true speed."""
+    from motionlab.flow import horn_schunck
+    from motionlab.track import box_motion
+
+    scene = road(n_frames=60, seed=0)
+    gray = scene.gray()
+    U, V = horn_schunck(gray[20], gray[21], levels=6)
+    for vehicle, box in scene.boxes[20].items():
+        if scene.extra["lane"][vehicle - 1] == 0:
+            speed, direction = box_motion(U, V, box)
+            assert speed == pytest.approx(scene.extra["speed"][vehicle - 1], rel=0.05)
+            assert abs(direction) < 3.0

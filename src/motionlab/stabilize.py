@@ -35,12 +35,15 @@ from ._validate import check_number, check_positive_int
 
 __all__ = [
     "matrix_to_params",
+    "params_to_matrix",
     "frame_to_frame_motion",
     "camera_path",
     "moving_average",
     "kalman_smooth",
     "stabilize_frames",
     "correction_matrices",
+    "stabilizing_corrections",
+    "steady_state_gain",
     "residual_jitter",
 ]
 
@@ -62,6 +65,15 @@ def matrix_to_params(A: np.ndarray, size) -> np.ndarray:
     moved = np.einsum("...ij,j->...i", A[..., :2], c) + A[..., 2]
     shift = moved - c
     return np.concatenate([shift, angle[..., None]], axis=-1)
+
+
+def params_to_matrix(params: np.ndarray, size) -> np.ndarray:
+    """The 2x3 similarity matrix of ``(dx, dy, angle_deg)`` rows (the inverse of :func:`matrix_to_params`).
+
+    The same convention as :func:`motionlab.data.scenes.camera_matrix`, which it is: a rotation
+    about the image centre, then the shift. Shape (2, 3) for one row, (T, 2, 3) for (T, 3).
+    """
+    return camera_matrix(params, size)
 
 
 def _to3(A):
@@ -198,6 +210,62 @@ def correction_matrices(path: np.ndarray, smoothed_params: np.ndarray, size) -> 
     for t in range(len(path)):
         out[t] = (_to3(S[t]) @ np.linalg.inv(_to3(path[t])))[:2]
     return out
+
+
+def stabilizing_corrections(path: np.ndarray, size, radius: int = 10) -> np.ndarray:
+    r"""The stabilizing warps of a camera path, smoothed by a centred moving average.
+
+    The path's parameters are smoothed (:func:`moving_average`) into the smooth camera's
+    matrices :math:`S_t`, and each frame's correction is
+
+    .. math:: W_t = S_t\,C_t^{-1},
+
+    which takes a point of frame :math:`t` back to the reference view (:math:`C_t^{-1}`)
+    and then into the smooth camera's view (:math:`S_t`).
+
+    Parameters
+    ----------
+    path : ndarray (T, 2, 3)
+        The camera path :math:`C_t` (frame 0 to frame t), as :func:`camera_path` returns it.
+    size : (H, W)
+        Frame size (the rotation is about the image centre).
+    radius : int
+        Radius of the moving average, in frames.
+
+    Returns
+    -------
+    ndarray (T, 2, 3)
+        The corrections :math:`W_t`, to warp frame t with (``cv2.warpAffine``).
+    """
+    path = np.asarray(path, dtype=np.float64)
+    if path.ndim != 3 or path.shape[1:] != (2, 3):
+        raise ValueError(f"path must have shape (T, 2, 3), got {path.shape}")
+    smoothed = moving_average(matrix_to_params(path, size), radius)
+    return correction_matrices(path, smoothed, size)
+
+
+def steady_state_gain(process_var: float = 0.01, measurement_var: float = 4.0, *, steps: int = 500) -> np.ndarray:
+    """The gain ``K = (k_position, k_velocity)`` that :func:`kalman_smooth`'s causal filter settles to.
+
+    Iterates the covariance recursion of the 1-D constant-velocity model until it stops
+    changing (the steady state does not depend on the measurements). In the steady state the
+    filtered position is ``x_pred + k_position (z - x_pred)``: a share ``k_position`` of every
+    new measurement, shake included, goes straight into the estimate.
+    """
+    process_var = check_number(process_var, "process_var", low=0, low_inclusive=False)
+    measurement_var = check_number(measurement_var, "measurement_var", low=0, low_inclusive=False)
+    steps = check_positive_int(steps, "steps")
+    F, H, Q, R = kalman.constant_velocity_model(dim=1, process_var=process_var, measurement_var=measurement_var)
+    P = np.diag([measurement_var, 1.0])
+    K = np.zeros((2, 1))
+    for _ in range(steps):
+        P_pred = F @ P @ F.T + Q
+        K_next = P_pred @ H.T @ np.linalg.inv(H @ P_pred @ H.T + R)
+        P = (np.eye(2) - K_next @ H) @ P_pred
+        if np.allclose(K_next, K, rtol=0, atol=1e-15):
+            break
+        K = K_next
+    return K_next[:, 0]
 
 
 def stabilize_frames(frames: np.ndarray, corrections: np.ndarray) -> np.ndarray:

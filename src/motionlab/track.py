@@ -28,6 +28,8 @@ __all__ = [
     "box_iou",
     "iou_matrix",
     "assign",
+    "associate",
+    "box_motion",
     "Track",
     "MultiObjectTracker",
     "clear_mot",
@@ -53,6 +55,81 @@ def assign(cost: np.ndarray, max_cost: float) -> tuple[list[tuple[int, int]], li
     matched_cols = {c for _, c in matches}
     return (matches, [r for r in range(cost.shape[0]) if r not in matched_rows],
             [c for c in range(cost.shape[1]) if c not in matched_cols])
+
+
+def associate(predicted, detected, min_iou: float = 0.3) -> tuple[list[tuple[int, int]], list[int], list[int]]:
+    """One SORT association step: pair predicted track boxes with detections by IoU.
+
+    The cost of pairing track ``i`` with detection ``j`` is ``1 - IoU``; the Hungarian
+    algorithm finds the pairing of least total cost, and a pair whose IoU is below
+    ``min_iou`` is refused (the gate), leaving its track and its detection unmatched.
+
+    Parameters
+    ----------
+    predicted : sequence of (x, y, w, h), length N
+        The tracks' predicted boxes.
+    detected : sequence of (x, y, w, h), length M
+        This frame's detections.
+    min_iou : float
+        The smallest IoU that still pairs (``IoU >= min_iou`` is kept).
+
+    Returns
+    -------
+    matches : list of (int, int)
+        ``(track index, detection index)``, in increasing track index.
+    unmatched_tracks, unmatched_detections : list of int
+        Increasing indices of the tracks and detections left without a partner.
+    """
+    min_iou = float(min_iou)
+    if not 0.0 <= min_iou <= 1.0:
+        raise ValueError(f"min_iou must be in [0, 1], got {min_iou}")
+    iou = iou_matrix(predicted, detected)
+    rows, cols = linear_sum_assignment(-iou) if iou.size else ([], [])
+    matches = sorted((int(i), int(j)) for i, j in zip(rows, cols) if iou[i, j] >= min_iou)
+    tracks = {i for i, _ in matches}
+    detections = {j for _, j in matches}
+    return (matches, [i for i in range(iou.shape[0]) if i not in tracks],
+            [j for j in range(iou.shape[1]) if j not in detections])
+
+
+def box_motion(U, V, box) -> tuple[float, float]:
+    """Speed and direction of what moves inside a box, read from a dense flow field.
+
+    The notes' object-tracking process: "the motion vectors indicate the vehicle's direction
+    and speed". The box's motion is the per-component median of the finite flow inside it
+    (robust to the background pixels a box always holds); its length is the speed and its
+    angle the direction.
+
+    Parameters
+    ----------
+    U, V : ndarray (H, W)
+        Flow along x (columns) and y (rows), pixels per frame; NaN where unknown.
+    box : (x, y, w, h)
+        The box, in pixels (a float box is rounded); the part outside the image is ignored.
+
+    Returns
+    -------
+    speed : float
+        ``hypot(median u, median v)``, pixels per frame.
+    direction : float
+        ``degrees(arctan2(median v, median u))`` in [-180, 180]: 0 is to the right, 90 down
+        (image rows grow downwards), -90 up. Both are NaN when the box holds no finite flow.
+    """
+    U = np.asarray(U, dtype=np.float64)
+    V = np.asarray(V, dtype=np.float64)
+    if U.ndim != 2 or U.shape != V.shape:
+        raise ValueError(f"U and V must be 2-D arrays of one shape, got {U.shape} and {V.shape}")
+    x, y, w, h = (int(round(float(v))) for v in box)
+    if w < 0 or h < 0:
+        raise ValueError(f"box must be (x, y, w, h) with w, h >= 0, got {tuple(box)}")
+    rows = slice(max(y, 0), max(min(y + h, U.shape[0]), 0))
+    cols = slice(max(x, 0), max(min(x + w, U.shape[1]), 0))
+    u, v = U[rows, cols], V[rows, cols]
+    finite = np.isfinite(u) & np.isfinite(v)
+    if not finite.any():
+        return float("nan"), float("nan")
+    mu, mv = float(np.median(u[finite])), float(np.median(v[finite]))
+    return float(np.hypot(mu, mv)), float(np.degrees(np.arctan2(mv, mu)))
 
 
 def _box_center(box) -> np.ndarray:
