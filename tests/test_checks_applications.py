@@ -56,8 +56,9 @@ def ma_window_one_short(path, radius):
     return out
 
 
-def test_moving_average_passes_a_correct_implementation():
+def test_moving_average_passes_a_correct_implementation(capsys):
     checks.moving_average(good_moving_average)
+    assert capsys.readouterr().out == "moving_average: 6 cases passed\n"
 
 
 @pytest.mark.parametrize("wrong, hint", [
@@ -119,8 +120,9 @@ def _intersection(a, b):
     return iw * ih
 
 
-def test_iou_matrix_passes_a_correct_implementation():
+def test_iou_matrix_passes_a_correct_implementation(capsys):
     checks.iou_matrix(good_iou_matrix)
+    assert capsys.readouterr().out == "iou_matrix: 6 cases passed\n"
 
 
 @pytest.mark.parametrize("wrong, hint", [
@@ -143,8 +145,9 @@ def good_dominant_motion(U, V, min_magnitude=0.5):
     return np.array([U[moving].mean(), V[moving].mean()])
 
 
-def test_dominant_motion_passes_a_correct_implementation():
+def test_dominant_motion_passes_a_correct_implementation(capsys):
     checks.dominant_motion(good_dominant_motion)
+    assert capsys.readouterr().out == "dominant_motion: 5 cases passed\n"
 
 
 @pytest.mark.parametrize("wrong, hint", [
@@ -184,8 +187,9 @@ def foe_plus_u(U, V, min_magnitude=0.05):
     return float(x0), float(y0)
 
 
-def test_focus_of_expansion_passes_a_correct_implementation():
+def test_focus_of_expansion_passes_a_correct_implementation(capsys):
     checks.focus_of_expansion(good_foe)
+    assert capsys.readouterr().out == "focus_of_expansion: 5 cases passed\n"
 
 
 @pytest.mark.parametrize("wrong, hint", [
@@ -199,3 +203,306 @@ def test_focus_of_expansion_passes_a_correct_implementation():
 def test_focus_of_expansion_rejects_typical_mistakes(wrong, hint):
     with pytest.raises(AssertionError, match=hint):
         checks.focus_of_expansion(wrong)
+
+
+# ------------------------------------------------------------------ stabilizing_corrections
+# The student's earlier exercises, as the notebook would hold them: wrong on purpose here, to show that
+# the checks of later exercises run with the course's references standing in for them. (Only the
+# function given to the check sees the stand-ins; the helpers below import the references themselves.)
+moving_average = ma_narrow
+iou_matrix = iou_corners
+
+
+def good_corrections(path, size, radius=10):
+    from motionlab.stabilize import matrix_to_params, params_to_matrix
+
+    smooth = params_to_matrix(moving_average(matrix_to_params(path, size), radius), size)
+    out = np.empty_like(np.asarray(path, dtype=float))
+    for t in range(len(path)):
+        C = np.vstack([path[t], [0, 0, 1]])
+        S = np.vstack([smooth[t], [0, 0, 1]])
+        out[t] = (S @ np.linalg.inv(C))[:2]
+    return out
+
+
+def good_corrections_opencv(path, size, radius=10):
+    """Composition done by hand on the 2x3 blocks, the inverse by OpenCV."""
+    import cv2
+    from motionlab.stabilize import matrix_to_params, params_to_matrix
+
+    smooth = params_to_matrix(moving_average(matrix_to_params(path, size), radius), size)
+    out = []
+    for C, S in zip(path, smooth):
+        inverse = cv2.invertAffineTransform(C)
+        out.append(np.hstack([S[:, :2] @ inverse[:, :2], S[:, :2] @ inverse[:, 2:] + S[:, 2:]]))
+    return np.array(out)
+
+
+def _corrections_with(path, size, radius, combine):
+    from motionlab.stabilize import matrix_to_params, moving_average, params_to_matrix  # helpers see no stand-ins
+
+    params = matrix_to_params(path, size)
+    smoothed = moving_average(params, radius)
+    to3 = lambda A: np.vstack([A, [0, 0, 1]])
+    return np.array([combine(to3(C), to3(S))[:2] for C, S in zip(path, params_to_matrix(smoothed, size))])
+
+
+def corrections_wrong_order(path, size, radius=10):
+    return _corrections_with(path, size, radius, lambda C, S: np.linalg.inv(C) @ S)
+
+
+def corrections_no_inverse(path, size, radius=10):
+    return _corrections_with(path, size, radius, lambda C, S: S @ C)
+
+
+def corrections_inverted(path, size, radius=10):
+    return _corrections_with(path, size, radius, lambda C, S: C @ np.linalg.inv(S))
+
+
+def corrections_subtracted(path, size, radius=10):
+    from motionlab.stabilize import matrix_to_params, params_to_matrix
+
+    params = matrix_to_params(path, size)
+    return params_to_matrix(moving_average(params, radius) - params, size)
+
+
+def corrections_3x3(path, size, radius=10):
+    return np.array([np.vstack([W, [0, 0, 1]]) for W in _corrections_with(path, size, radius, lambda C, S: S @ np.linalg.inv(C))])
+
+
+def corrections_unsmoothed(path, size, radius=10):
+    return _corrections_with(path, size, 0, lambda C, S: S @ np.linalg.inv(C))
+
+
+@pytest.mark.parametrize("good", [good_corrections, good_corrections_opencv])
+def test_stabilizing_corrections_passes_correct_implementations(good, capsys):
+    checks.stabilizing_corrections(good)
+    assert capsys.readouterr().out == "stabilizing_corrections: 5 cases passed\n"
+
+
+@pytest.mark.parametrize("wrong, hint", [
+    (corrections_wrong_order, "wrong order"),
+    (corrections_no_inverse, r"C_t itself"),
+    (corrections_inverted, "inverse of the correction"),
+    (corrections_subtracted, "difference of the parameters"),
+    (corrections_3x3, "top two rows"),
+    (corrections_unsmoothed, "identity"),
+    (lambda path, size, radius=10: __import__("motionlab.stabilize", fromlist=["x"]).stabilizing_corrections(
+        path, size, radius), "calls motionlab.stabilize.stabilizing_corrections"),
+])
+def test_stabilizing_corrections_rejects_typical_mistakes(wrong, hint):
+    with pytest.raises(AssertionError, match=hint):
+        checks.stabilizing_corrections(wrong)
+
+
+# ------------------------------------------------------------------ associate
+
+def good_associate(predicted, detected, min_iou=0.3):
+    from scipy.optimize import linear_sum_assignment
+
+    iou = iou_matrix(predicted, detected)
+    rows, cols = linear_sum_assignment(1 - iou)
+    matches = [(int(i), int(j)) for i, j in zip(rows, cols) if iou[i, j] >= min_iou]
+    return (matches, [i for i in range(iou.shape[0]) if i not in {i for i, _ in matches}],
+            [j for j in range(iou.shape[1]) if j not in {j for _, j in matches}])
+
+
+def good_associate_gate_first(predicted, detected, min_iou=0.3):
+    """The gate applied before the assignment (refused pairs cost more than any other), numpy leftovers."""
+    from scipy.optimize import linear_sum_assignment
+
+    iou = np.asarray(iou_matrix(predicted, detected))
+    cost = np.where(iou >= min_iou, 1 - iou, 1e6)
+    rows, cols = linear_sum_assignment(cost)
+    keep = cost[rows, cols] < 1e6
+    matches = list(zip(rows[keep].tolist(), cols[keep].tolist()))
+    return (matches, np.setdiff1d(np.arange(iou.shape[0]), rows[keep]).tolist(),
+            np.setdiff1d(np.arange(iou.shape[1]), cols[keep]).tolist())
+
+
+def _associate_variant(predicted, detected, min_iou, *, cost, keep):
+    from scipy.optimize import linear_sum_assignment
+
+    from motionlab.track import iou_matrix  # a helper sees no stand-ins
+
+    iou = iou_matrix(predicted, detected)
+    rows, cols = linear_sum_assignment(cost(iou))
+    matches = [(int(i), int(j)) for i, j in zip(rows, cols) if keep(iou[i, j], min_iou)]
+    return (matches, [i for i in range(iou.shape[0]) if i not in {i for i, _ in matches}],
+            [j for j in range(iou.shape[1]) if j not in {j for _, j in matches}])
+
+
+def associate_greedy(predicted, detected, min_iou=0.3):
+    iou = iou_matrix(predicted, detected)
+    matches, taken = [], set()
+    for i in range(iou.shape[0]):
+        order = [j for j in np.argsort(-iou[i]) if j not in taken]
+        if order and iou[i, order[0]] >= min_iou:
+            matches.append((i, int(order[0])))
+            taken.add(int(order[0]))
+    return (matches, [i for i in range(iou.shape[0]) if i not in {i for i, _ in matches}],
+            [j for j in range(iou.shape[1]) if j not in taken])
+
+
+def associate_forgets_gated_leftovers(predicted, detected, min_iou=0.3):
+    from scipy.optimize import linear_sum_assignment
+
+    iou = iou_matrix(predicted, detected)
+    rows, cols = linear_sum_assignment(1 - iou)
+    matches = [(int(i), int(j)) for i, j in zip(rows, cols) if iou[i, j] >= min_iou]
+    return (matches, [i for i in range(iou.shape[0]) if i not in set(rows.tolist())],
+            [j for j in range(iou.shape[1]) if j not in set(cols.tolist())])
+
+
+def associate_swapped_pairs(predicted, detected, min_iou=0.3):
+    matches, tracks, detections = _associate_variant(predicted, detected, min_iou, cost=lambda x: 1 - x,
+                                                     keep=lambda x, m: x >= m)
+    return [(j, i) for i, j in matches], tracks, detections
+
+
+@pytest.mark.parametrize("good", [good_associate, good_associate_gate_first])
+def test_associate_passes_correct_implementations(good, capsys):
+    checks.associate(good)
+    assert capsys.readouterr().out == "associate: 9 cases passed\n"
+
+
+@pytest.mark.parametrize("wrong, hint", [
+    (lambda p, d, min_iou=0.3: _associate_variant(p, d, min_iou, cost=lambda x: 1 - x, keep=lambda x, m: True),
+     "below min_iou"),
+    (lambda p, d, min_iou=0.3: _associate_variant(p, d, min_iou, cost=lambda x: 1 - x, keep=lambda x, m: x > m),
+     r"IoU >= min_iou"),
+    (lambda p, d, min_iou=0.3: _associate_variant(p, d, min_iou, cost=lambda x: x, keep=lambda x, m: x >= m),
+     "1 - IoU"),
+    (associate_greedy, "greedy"),
+    (associate_forgets_gated_leftovers, "leftovers"),
+    (associate_swapped_pairs, r"\(detection, track\)"),
+    (lambda p, d, min_iou=0.3: __import__("motionlab.track", fromlist=["x"]).associate(p, d, min_iou),
+     "calls motionlab.track.associate"),
+])
+def test_associate_rejects_typical_mistakes(wrong, hint):
+    with pytest.raises(AssertionError, match=hint):
+        checks.associate(wrong)
+
+
+# ------------------------------------------------------------------ box_motion
+
+def good_box_motion(U, V, box):
+    x, y, w, h = (int(round(b)) for b in box)
+    u = U[max(y, 0):y + h, max(x, 0):x + w]
+    v = V[max(y, 0):y + h, max(x, 0):x + w]
+    ok = np.isfinite(u) & np.isfinite(v)
+    if not ok.any():
+        return float("nan"), float("nan")
+    mu, mv = np.median(u[ok]), np.median(v[ok])
+    return float(np.hypot(mu, mv)), float(np.degrees(np.arctan2(mv, mu)))
+
+
+def good_box_motion_masked(U, V, box):
+    """A boolean mask of the box instead of slices, nanmedian on NaN-marked copies."""
+    rows, cols = np.mgrid[0:U.shape[0], 0:U.shape[1]]
+    x, y, w, h = box
+    inside = (cols >= x) & (cols < x + w) & (rows >= y) & (rows < y + h)
+    bad = ~(np.isfinite(U) & np.isfinite(V))
+    mu = np.nanmedian(np.where(bad, np.nan, U)[inside])
+    mv = np.nanmedian(np.where(bad, np.nan, V)[inside])
+    return np.hypot(mu, mv), np.rad2deg(np.arctan2(mv, mu))
+
+
+def _box_motion_with(U, V, box, *, statistic=np.median, angle=lambda u, v: np.degrees(np.arctan2(v, u)),
+                     clip=True, transposed=False):
+    x, y, w, h = box
+    if clip:
+        x, y = max(x, 0), max(y, 0)
+    region = (slice(x, box[0] + w), slice(y, box[1] + h)) if transposed else (slice(y, box[1] + h), slice(x, box[0] + w))
+    u, v = U[region], V[region]
+    ok = np.isfinite(u) & np.isfinite(v)
+    mu, mv = statistic(u[ok]), statistic(v[ok])
+    return float(np.hypot(mu, mv)), float(angle(mu, mv))
+
+
+def box_motion_median_speed(U, V, box):
+    x, y, w, h = box
+    u, v = U[max(y, 0):y + h, max(x, 0):x + w], V[max(y, 0):y + h, max(x, 0):x + w]
+    ok = np.isfinite(u) & np.isfinite(v)
+    _, direction = good_box_motion(U, V, box)
+    return float(np.median(np.hypot(u[ok], v[ok]))), direction
+
+
+def box_motion_with_nan(U, V, box):
+    x, y, w, h = box
+    u, v = U[max(y, 0):y + h, max(x, 0):x + w], V[max(y, 0):y + h, max(x, 0):x + w]
+    mu, mv = np.median(u), np.median(v)
+    return float(np.hypot(mu, mv)), float(np.degrees(np.arctan2(mv, mu)))
+
+
+@pytest.mark.parametrize("good", [good_box_motion, good_box_motion_masked])
+def test_box_motion_passes_correct_implementations(good, capsys):
+    checks.box_motion(good)
+    assert capsys.readouterr().out == "box_motion: 6 cases passed\n"
+
+
+@pytest.mark.parametrize("wrong, hint", [
+    (lambda U, V, box: _box_motion_with(U, V, box, statistic=np.mean), "median of u and of v"),
+    (lambda U, V, box: _box_motion_with(U, V, box, angle=lambda u, v: np.arctan2(v, u)), "radians"),
+    (lambda U, V, box: _box_motion_with(U, V, box, angle=lambda u, v: np.degrees(np.arctan2(u, v))), r"arctan2 takes \(y, x\)"),
+    (lambda U, V, box: _box_motion_with(U, V, box, angle=lambda u, v: np.degrees(np.arctan2(-v, u))), "wrong sign"),
+    (lambda U, V, box: _box_motion_with(U, V, box, transposed=True), "transposed"),
+    (lambda U, V, box: _box_motion_with(U, V, box, clip=False), "Clip"),
+    (box_motion_median_speed, "median of the speeds"),
+    (box_motion_with_nan, "NaN"),
+    (lambda U, V, box: __import__("motionlab.track", fromlist=["x"]).box_motion(U, V, box), "calls motionlab.track.box_motion"),
+])
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # the wrong versions take medians of empty selections
+def test_box_motion_rejects_typical_mistakes(wrong, hint):
+    with pytest.raises(AssertionError, match=hint):
+        checks.box_motion(wrong)
+
+
+# ------------------------------------------------------------------ time_to_contact
+
+def good_time_to_contact(U, V):
+    divergence = np.gradient(U, axis=1) + np.gradient(V, axis=0)
+    median = np.nanmedian(divergence)
+    return float("inf") if median == 0 else 2.0 / median
+
+
+def good_time_to_contact_by_hand(U, V):
+    """Central differences written out, one-sided at the border, as np.gradient does."""
+    def d(a, axis):
+        a = np.moveaxis(a, axis, 0)
+        out = np.empty_like(a)
+        out[1:-1] = (a[2:] - a[:-2]) / 2
+        out[0], out[-1] = a[1] - a[0], a[-1] - a[-2]
+        return np.moveaxis(out, 0, axis)
+    div = d(U, 1) + d(V, 0)
+    div = div[np.isfinite(div)]
+    return np.inf if np.median(div) == 0 else 2 / np.median(div)
+
+
+def _ttc_with(U, V, *, numerator=2.0, swap=False, statistic=np.nanmedian, sign=1.0):
+    du_dy, du_dx = np.gradient(U)
+    dv_dy, dv_dx = np.gradient(V)
+    div = (du_dy + dv_dx) if swap else (du_dx + dv_dy)
+    value = statistic(div)
+    return float("inf") if value == 0 else sign * numerator / value
+
+
+@pytest.mark.parametrize("good", [good_time_to_contact, good_time_to_contact_by_hand])
+def test_time_to_contact_passes_correct_implementations(good, capsys):
+    checks.time_to_contact(good)
+    assert capsys.readouterr().out == "time_to_contact: 6 cases passed\n"
+
+
+@pytest.mark.parametrize("wrong, hint", [
+    (lambda U, V: _ttc_with(U, V, numerator=1.0), "half the expected time"),
+    (lambda U, V: _ttc_with(U, V, numerator=4.0), "twice the expected time"),
+    (lambda U, V: _ttc_with(U, V, sign=-1.0), "sign is flipped"),
+    (lambda U, V: _ttc_with(U, V, swap=True), r"du/dy \+ dv/dx"),
+    (lambda U, V: _ttc_with(U, V, statistic=np.nanmean), "median"),
+    (lambda U, V: _ttc_with(U, V, statistic=np.median), "NaN"),
+    (lambda U, V: __import__("motionlab.flow", fromlist=["x"]).time_to_contact(U, V), "calls motionlab.flow.egomotion"),
+])
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")
+def test_time_to_contact_rejects_typical_mistakes(wrong, hint):
+    with pytest.raises(AssertionError, match=hint):
+        checks.time_to_contact(wrong)

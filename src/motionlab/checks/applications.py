@@ -1,12 +1,14 @@
-"""Checks for unit 6, applications: path smoothing, the IoU cost matrix, dominant motion, the FOE."""
+"""Checks for unit 6, applications: path smoothing and the stabilizing correction, the IoU cost matrix and
+one association step, the flow inside a box, dominant motion, the FOE and the time to contact."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from ._core import Case, compare_arrays, describe, hint_transposed, run_check
+from ._core import Case, close, compare_arrays, describe, hint_transposed, run_check
 
-__all__ = ["moving_average", "iou_matrix", "dominant_motion", "focus_of_expansion"]
+__all__ = ["moving_average", "stabilizing_corrections", "iou_matrix", "associate", "box_motion",
+           "dominant_motion", "focus_of_expansion", "time_to_contact"]
 
 
 # ------------------------------------------------------------------ moving_average (stabilization)
@@ -90,6 +92,86 @@ def moving_average(student):
                      forbidden=["motionlab.stabilize", "scipy.ndimage", "scipy.signal"])
 
 
+# ------------------------------------------------------------------ stabilizing_corrections (stabilization)
+
+def _to3(A):
+    return np.concatenate([A, np.broadcast_to([0.0, 0.0, 1.0], A.shape[:-2] + (1, 3))], axis=-2)
+
+
+def _correction_variants(path, size, radius):
+    """What the likeliest slips return: name -> (T, 2, 3) corrections."""
+    from motionlab.stabilize import matrix_to_params, moving_average, params_to_matrix
+
+    params = matrix_to_params(path, size)
+    smoothed = moving_average(params, radius)
+    C, S = _to3(path), _to3(params_to_matrix(smoothed, size))
+    C_inv, S_inv = np.linalg.inv(C), np.linalg.inv(S)
+    flat = moving_average(path.reshape(len(path), 6), radius).reshape(path.shape)
+    return {
+        "order": (C_inv @ S)[:, :2],
+        "no inverse": (S @ C)[:, :2],
+        "inverted": (C @ S_inv)[:, :2],
+        "subtracted": params_to_matrix(smoothed - params, size),
+        "matrix entries": (_to3(flat) @ C_inv)[:, :2],
+    }
+
+
+def _hint_correction(actual, expected, case):
+    path, size, radius = case.args[0], case.args[1], case.kwargs.get("radius", case.args[2] if len(case.args) > 2 else 10)
+    if not isinstance(actual, np.ndarray):
+        return None
+    if actual.shape == expected.shape[:1] + (3, 3) and close(actual[:, :2], expected, atol=1e-9):
+        return "the matrices are right but 3x3: return the top two rows, a (T, 2, 3) stack, as cv2.warpAffine wants."
+    if actual.shape != expected.shape:
+        return None
+    if close(actual, np.tile(np.eye(2, 3), (len(path), 1, 1)), atol=1e-9):
+        return ("every correction is the identity: the smooth camera must come from your moving_average of the "
+                "path's parameters (dx, dy, angle), not from the path itself.")
+    messages = {
+        "order": "the product is in the wrong order: W_t = S_t C_t^-1 undoes the shaky camera first (C_t^-1), "
+                 "then applies the smooth one (S_t). Matrix products do not commute.",
+        "no inverse": "you multiplied S_t by C_t itself; the correction must undo the shaky camera, with C_t^-1.",
+        "inverted": "you computed C_t S_t^-1, the inverse of the correction: it moves the smooth view onto the "
+                    "shaky one. W_t = S_t C_t^-1.",
+        "subtracted": "you turned the difference of the parameters (smoothed - measured) into a matrix. That is "
+                      "right only without rotation: rotations about the centre and shifts compose by matrix "
+                      "product, W_t = S_t C_t^-1, not by subtracting angles and shifts.",
+        "matrix entries": "you smoothed the entries of the 2x3 matrices; smooth the parameters (dx, dy, angle) "
+                          "with stabilize.matrix_to_params, then rebuild matrices with stabilize.params_to_matrix.",
+    }
+    for name, variant in _correction_variants(path, size, radius).items():
+        if close(actual, variant, atol=1e-9):
+            return messages[name]
+    return None
+
+
+def stabilizing_corrections(student):
+    """Check ``stabilizing_corrections(path, size, radius=10)`` (unit 6, stabilization)."""
+    from motionlab.data.scenes import camera_matrix
+    from motionlab.stabilize import moving_average as moving_average_reference
+    from motionlab.stabilize import stabilizing_corrections as reference
+
+    rng = np.random.default_rng(16)
+
+    def shaky_path(T, size, shake_px, shake_deg, pan=-0.5):
+        params = np.column_stack([pan * np.arange(T), np.zeros(T), np.zeros(T)])
+        params += rng.uniform(-1, 1, (T, 3)) * [shake_px, shake_px, shake_deg]
+        return camera_matrix(params, size)
+
+    pan = camera_matrix(np.column_stack([-0.5 * np.arange(12), 0.25 * np.arange(12), np.zeros(12)]), (60, 80))
+    cases = [
+        Case("a steady pan, no shake (60x80, radius 3)", (pan, (60, 80), 3)),
+        Case("shaky pan with rotation (60x80, radius 4)", (shaky_path(15, (60, 80), 3.0, 2.0), (60, 80), 4)),
+        Case("non-square frames 40x90, strong rotation, radius 2", (shaky_path(10, (40, 90), 2.0, 5.0), (40, 90), 2)),
+        Case("radius 0 (no smoothing: every correction is the identity)", (shaky_path(6, (30, 30), 2.0, 1.0), (30, 30), 0)),
+        Case("the default radius on a 30-frame path", (shaky_path(30, (48, 64), 4.0, 1.0), (48, 64))),
+    ]
+    return run_check("stabilizing_corrections", student, reference, cases, compare=compare_arrays(atol=1e-9),
+                     hints=[_hint_correction],
+                     forbidden=["motionlab.stabilize.stabilizing_corrections", "motionlab.stabilize.correction_matrices"],
+                     stand_ins={"moving_average": moving_average_reference})
+
+
 # ------------------------------------------------------------------ iou_matrix (tracking)
 
 def _hint_corners(actual, expected, case):
@@ -168,6 +250,196 @@ def iou_matrix(student):
     return run_check("iou_matrix", student, reference, cases, compare=compare_arrays(atol=1e-9),
                      hints=[_hint_transposed_matrix, _hint_corners, _hint_negative_overlap, _hint_union],
                      forbidden=["motionlab.track", "motionlab.differencing"])
+
+
+# ------------------------------------------------------------------ associate (tracking)
+
+def _canonical_association(result):
+    """``(matches, unmatched_tracks, unmatched_detections)`` as sorted tuples of ints, or None."""
+    if not isinstance(result, (tuple, list)) or len(result) != 3:
+        return None
+    try:
+        matches = tuple(sorted((int(i), int(j)) for i, j in result[0]))
+        return matches, tuple(sorted(int(i) for i in result[1])), tuple(sorted(int(j) for j in result[2]))
+    except (TypeError, ValueError):
+        return None
+
+
+def _compare_association(actual, expected, case):
+    got, want = _canonical_association(actual), _canonical_association(expected)
+    if got is None:
+        return (f"expected a tuple (matches, unmatched_tracks, unmatched_detections) with matches a list of "
+                f"(track, detection) pairs, got {describe(actual)}")
+    for name, g, w in zip(("matches", "unmatched_tracks", "unmatched_detections"), got, want):
+        if g != w:
+            return f"{name}: expected {list(w)}, got {list(g)}"
+    return None
+
+
+def _association(iou, keep, *, solve="hungarian"):
+    """Matches and leftovers of a cost solved one way, kept by ``keep(iou)``."""
+    from scipy.optimize import linear_sum_assignment
+
+    n, m = iou.shape
+    if solve == "hungarian":
+        rows, cols = linear_sum_assignment(1.0 - iou)
+    elif solve == "iou as cost":
+        rows, cols = linear_sum_assignment(iou)
+    else:  # greedy: each track in turn takes its best free detection
+        rows, cols, taken = [], [], set()
+        for i in range(n):
+            free = [j for j in range(m) if j not in taken]
+            if free:
+                j = max(free, key=lambda j: iou[i, j])
+                rows.append(i), cols.append(j), taken.add(j)
+    matches = sorted((int(i), int(j)) for i, j in zip(rows, cols) if keep(iou[i, j]))
+    return (matches, [i for i in range(n) if i not in {a for a, _ in matches}],
+            [j for j in range(m) if j not in {b for _, b in matches}])
+
+
+def _hint_association(actual, expected, case):
+    from motionlab.track import iou_matrix as iou_reference
+
+    got = _canonical_association(actual)
+    if got is None:
+        return None
+    predicted, detected = case.args[0], case.args[1]
+    min_iou = case.kwargs.get("min_iou", case.args[2] if len(case.args) > 2 else 0.3)
+    iou = iou_reference(predicted, detected)
+    want = _canonical_association(expected)
+    flipped = tuple(sorted((j, i) for i, j in got[0]))
+    if flipped == want[0] and flipped != got[0]:
+        return "the pairs are (detection, track); return them as (track index, detection index)."
+    if got[0] == want[0]:
+        return ("the matches are right but the leftovers are not: a pair refused by the gate leaves both its "
+                "track and its detection unmatched, and every index appears exactly once overall.")
+    variants = [
+        (lambda x: x >= min_iou, "greedy",
+         "each track took its best detection in turn (greedy), which can leave a later track without its only "
+         "partner. Solve the whole assignment at once (the Hungarian algorithm, linear_sum_assignment)."),
+        (lambda x: x > min_iou, "hungarian",
+         "a pair whose IoU equals min_iou exactly was refused: the gate keeps IoU >= min_iou."),
+        (lambda x: True, "hungarian",
+         "you kept pairs whose IoU is below min_iou: after the assignment, refuse every pair with IoU < min_iou "
+         "(the gate), and report its track and detection as unmatched."),
+        (lambda x: x >= min_iou, "iou as cost",
+         "linear_sum_assignment minimizes its cost, so an IoU matrix as the cost pairs the boxes that overlap "
+         "least. The cost is 1 - IoU."),
+    ]
+    for keep, solve, message in variants:
+        if _canonical_association(_association(iou, keep, solve=solve)) == got:
+            return message
+    return None
+
+
+def associate(student):
+    """Check ``associate(predicted, detected, min_iou=0.3)`` (unit 6, tracking)."""
+    from motionlab.track import associate as reference
+    from motionlab.track import iou_matrix as iou_reference
+
+    rng = np.random.default_rng(17)
+
+    def boxes(n):
+        return np.column_stack([rng.uniform(0, 40, (n, 2)), rng.uniform(8, 20, (n, 2))])
+
+    cases = [
+        Case("one track, one detection close to it", ([(0, 0, 10, 10)], [(2, 1, 10, 10)])),
+        Case("one track, two detections: one close, one barely touching it",
+             ([(0, 0, 10, 10)], [(2, 1, 10, 10), (8, 0, 10, 10)])),
+        Case("a detection that overlaps a track only a little (IoU 0.11)", ([(0, 0, 10, 10)], [(8, 0, 10, 10)])),
+        Case("IoU exactly at the gate (0.5, min_iou=0.5)", ([(0, 0, 10, 10)], [(0, 0, 10, 5)]), {"min_iou": 0.5}),
+        Case("two tracks that want the same detection", ([(0, 0, 10, 10), (-6, 0, 10, 10)],
+                                                         [(-2, 0, 10, 10), (3, 0, 10, 10)])),
+        Case("3 tracks x 5 detections, random, min_iou=0.1", (boxes(3), boxes(5)), {"min_iou": 0.1}),
+        Case("5 tracks x 3 detections, random", (boxes(5), boxes(3))),
+        Case("no detections (2 x 0)", ([(0, 0, 5, 5), (9, 9, 5, 5)], np.zeros((0, 4)))),
+        Case("no tracks (0 x 2)", (np.zeros((0, 4)), [(0, 0, 5, 5), (9, 9, 5, 5)])),
+    ]
+    return run_check("associate", student, reference, cases, compare=_compare_association,
+                     hints=[_hint_association],
+                     forbidden=["motionlab.track.associate", "motionlab.track.assign"],
+                     stand_ins={"iou_matrix": iou_reference})
+
+
+# ------------------------------------------------------------------ box_motion (tracking, the notes' way)
+
+def _compare_speed_direction(actual, expected, case):
+    try:
+        pair = np.asarray(actual, dtype=np.float64)
+    except (TypeError, ValueError):
+        pair = None
+    if pair is None or pair.shape != (2,):
+        return f"expected a pair (speed, direction), got {describe(actual)}"
+    if not close(pair, expected, atol=1e-6):
+        return (f"expected (speed, direction) = ({expected[0]:.4f}, {expected[1]:.4f}), "
+                f"got ({pair[0]:.4f}, {pair[1]:.4f})")
+    return None
+
+
+def _speed_direction(u, v):
+    return float(np.hypot(u, v)), float(np.degrees(np.arctan2(v, u)))
+
+
+def _hint_box_motion(actual, expected, case):
+    try:
+        got = np.asarray(actual, dtype=np.float64)
+    except (TypeError, ValueError):
+        return None
+    if got.shape != (2,):
+        return None
+    U, V, box = case.args
+    x, y, w, h = (int(b) for b in box)
+    rows, cols = slice(max(y, 0), max(y + h, 0)), slice(max(x, 0), max(x + w, 0))
+    u, v = U[rows, cols], V[rows, cols]
+    ok = np.isfinite(u) & np.isfinite(v)
+    mu, mv = np.median(u[ok]), np.median(v[ok])
+    if close(got, (expected[0], np.radians(expected[1])), atol=1e-6):
+        return "the direction is in radians; return it in degrees (np.degrees)."
+    if close(got, _speed_direction(mv, mu)[:1] + (float(np.degrees(np.arctan2(mu, mv))),), atol=1e-6):
+        return "arctan2 takes (y, x): the direction is np.arctan2(v, u), with v (along the rows) first."
+    if close(got, (expected[0], -expected[1]), atol=1e-6):
+        return ("the direction has the wrong sign: image rows grow downwards, so a vehicle moving down the "
+                "image has v > 0 and a direction of +90 degrees. Use arctan2(v, u) as it is.")
+    if close(got, _speed_direction(np.mean(u[ok]), np.mean(v[ok])), atol=1e-6):
+        return ("you took the mean flow; a box always holds some background (road) whose flow pulls the mean "
+                "towards 0. Take the median of u and of v.")
+    if close(got[0], np.median(np.hypot(u[ok], v[ok])), atol=1e-6):
+        return "you took the median of the speeds; the exercise takes the median vector (median u, median v), then its length."
+    if x < 0 or y < 0:
+        return ("this box starts outside the image: a negative start in a slice counts from the other end. Clip "
+                "the box to the image first (max(x, 0), max(y, 0)).")
+    tu, tv = U[cols.start:cols.stop, rows.start:rows.stop], V[cols.start:cols.stop, rows.start:rows.stop]
+    tok = np.isfinite(tu) & np.isfinite(tv)
+    if tok.any() and close(got, _speed_direction(np.median(tu[tok]), np.median(tv[tok])), atol=1e-6):
+        return "the box is read transposed: a box (x, y, w, h) covers U[y:y + h, x:x + w], rows (y) first."
+    if np.isnan(got).any():
+        return "the result holds NaN: leave out the pixels whose flow is NaN (np.isfinite) before the median."
+    return None
+
+
+def box_motion(student):
+    """Check ``box_motion(U, V, box)`` (unit 6, tracking)."""
+    from motionlab.track import box_motion as reference
+
+    rng = np.random.default_rng(18)
+    U, V = np.zeros((30, 50)), np.zeros((30, 50))
+    U[8:20, 20:36], V[8:20, 20:36] = 3.0, -4.0
+    noisy_U, noisy_V = U + rng.normal(0, 0.3, U.shape), V + rng.normal(0, 0.3, U.shape)
+    with_nan = noisy_U.copy()
+    with_nan[8:12, 20:36] = np.nan
+    left_up_U, left_up_V = -2.0 + rng.normal(0, 0.2, (25, 40)), -1.5 + rng.normal(0, 0.2, (25, 40))
+    down_U, down_V = rng.normal(0, 0.1, (25, 40)), 2.5 + rng.normal(0, 0.1, (25, 40))
+    cases = [
+        Case("a uniform flow (3, -4) filling the box", (U, V, (20, 8, 16, 12))),
+        Case("the object covers 60 % of the box, the rest is still", (noisy_U, noisy_V, (16, 6, 24, 16))),
+        Case("a flow to the left and up", (left_up_U, left_up_V, (5, 3, 20, 12))),
+        Case("a flow straight down the image", (down_U, down_V, (2, 10, 30, 9))),
+        Case("NaN flow in part of the box", (with_nan, noisy_V, (16, 6, 24, 16))),
+        Case("a box partly outside the image (x = -6)", (np.roll(noisy_U, -22, axis=1), np.roll(noisy_V, -22, axis=1),
+                                                         (-6, 6, 20, 16))),
+    ]
+    return run_check("box_motion", student, reference, cases, compare=_compare_speed_direction,
+                     hints=[_hint_box_motion], forbidden=["motionlab.track.box_motion"])
 
 
 # ------------------------------------------------------------------ dominant_motion (gestures)
@@ -304,3 +576,75 @@ def focus_of_expansion(student):
     ]
     return run_check("focus_of_expansion", student, reference, cases, compare=_compare_point,
                      hints=[_hint_xy_swapped, _hint_grid_order, _hint_sign], forbidden=["motionlab.flow.egomotion"])
+
+
+# ------------------------------------------------------------------ time_to_contact (navigation)
+
+def _compare_tau(actual, expected, case):
+    try:
+        tau = float(actual)
+    except (TypeError, ValueError):
+        return f"expected a float (frames), got {describe(actual)}"
+    if np.isinf(expected) and tau == expected:
+        return None
+    if not np.isfinite(tau) or abs(tau - expected) > 1e-6 * max(1.0, abs(expected)):
+        return f"expected tau = {expected:.6g} frames, got {tau:.6g}"
+    return None
+
+
+def _hint_time_to_contact(actual, expected, case):
+    try:
+        tau = float(actual)
+    except (TypeError, ValueError):
+        return None
+    U, V = case.args
+    gu_rows, gu_cols = np.gradient(U)
+    gv_rows, gv_cols = np.gradient(V)
+    divergence = gu_cols + gv_rows
+
+    def same(value):
+        return np.isfinite(value) and abs(tau - value) <= 1e-6 * max(1.0, abs(value))
+
+    if np.isfinite(expected) and same(expected / 2):
+        return "half the expected time: the divergence of (p - FOE) / tau is 2 / tau (one 1/tau per axis), so tau = 2 / div."
+    if np.isfinite(expected) and same(2 * expected):
+        return "twice the expected time: tau = 2 / div, not 4 / div (or did you add each derivative twice?)."
+    if np.isfinite(expected) and same(-expected):
+        return "the sign is flipped: an approaching surface expands (positive divergence) and has tau > 0."
+    swapped = np.nanmedian(gu_rows + gv_cols)
+    if (swapped == 0 and np.isinf(tau)) or (swapped != 0 and same(2 / swapped)):
+        return ("you added du/dy + dv/dx; the divergence is du/dx + dv/dy. np.gradient(U) returns the derivative "
+                "along the rows (y) first, then along the columns (x).")
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = np.nanmean(divergence)
+    if same(2 / mean):
+        return ("you took the mean divergence; a few bad flow vectors (and the border) pull the mean away. "
+                "Use the median, which ignores them.")
+    if np.isnan(tau):
+        return "the result is NaN: NaN flow spreads into the divergence; take the median over the finite values (np.nanmedian)."
+    return None
+
+
+def time_to_contact(student):
+    """Check ``time_to_contact(U, V)`` (unit 6, robot navigation)."""
+    from motionlab.flow.egomotion import time_to_contact as reference
+
+    rng = np.random.default_rng(19)
+    U1, V1 = _expansion((30, 40), (20.0, 15.0), 20.0)
+    U2, V2 = _expansion((25, 50), (8.0, 20.0), 12.5)
+    U3, V3 = U2.copy(), V2.copy()
+    wild = rng.choice(U3.size, 40, replace=False)
+    U3.flat[wild] += rng.uniform(5, 15, 40)
+    U4, V4 = U1 + rng.normal(0, 0.02, U1.shape), V1 + rng.normal(0, 0.02, V1.shape)
+    U4[:2], V4[:, -2:] = np.nan, np.nan
+    U5, V5 = _expansion((20, 30), (15.0, 10.0), -15.0)
+    cases = [
+        Case("an exact expansion, tau = 20 frames", (U1, V1)),
+        Case("off-centre FOE on a 25x50 field, tau = 12.5", (U2, V2)),
+        Case("the same with 40 wild flow vectors", (U3, V3)),
+        Case("noise and NaN flow along two borders", (U4, V4)),
+        Case("a receding surface (tau = -15)", (U5, V5)),
+        Case("no motion at all", (np.zeros((10, 12)), np.zeros((10, 12)))),
+    ]
+    return run_check("time_to_contact", student, reference, cases, compare=_compare_tau,
+                     hints=[_hint_time_to_contact], forbidden=["motionlab.flow.egomotion"])
