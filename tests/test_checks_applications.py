@@ -506,3 +506,56 @@ def test_time_to_contact_passes_correct_implementations(good, capsys):
 def test_time_to_contact_rejects_typical_mistakes(wrong, hint):
     with pytest.raises(AssertionError, match=hint):
         checks.time_to_contact(wrong)
+
+
+# ------------------------------------------------------------------ classify_swipe
+dominant_motion = lambda U, V, min_magnitude=0.5: np.zeros(2)  # an unfinished-looking earlier exercise
+
+
+def good_classify_swipe(frames, flow_method, min_magnitude=0.5):
+    from motionlab.data.gestures import SWIPE_DIRECTIONS
+
+    total = np.zeros(2)
+    for a, b in zip(frames[:-1], frames[1:]):
+        total += dominant_motion(*flow_method(a, b), min_magnitude=min_magnitude)
+    labels = list(SWIPE_DIRECTIONS)
+    return labels[int(np.argmax([total @ np.array(SWIPE_DIRECTIONS[k]) for k in labels]))], total
+
+
+def good_classify_swipe_by_components(frames, flow_method, min_magnitude=0.5):
+    """The largest |component| with its sign: the same as the largest projection on the four axes."""
+    total = sum(dominant_motion(*flow_method(frames[t], frames[t + 1]), min_magnitude) for t in range(len(frames) - 1))
+    u, v = total
+    label = ("right" if u > 0 else "left") if abs(u) >= abs(v) else ("down" if v > 0 else "up")
+    return label, np.asarray(total, dtype=float)
+
+
+def _swipe_variant(frames, flow_method, min_magnitude=0.5, *, backwards=False, combine=np.sum, y_up=False):
+    from motionlab.gesture import dominant_motion as dominant
+
+    pairs = [dominant(*(flow_method(b, a) if backwards else flow_method(a, b)), min_magnitude=min_magnitude)
+             for a, b in zip(frames[:-1], frames[1:])]
+    total = np.asarray(combine(pairs, axis=0), dtype=float)
+    down = -1.0 if y_up else 1.0  # y_up: the slip of taking image y as pointing up, as in a plot
+    directions = {"left": (-1.0, 0.0), "right": (1.0, 0.0), "up": (0.0, -down), "down": (0.0, down)}
+    return max(directions, key=lambda k: total @ np.array(directions[k])), total
+
+
+@pytest.mark.parametrize("good", [good_classify_swipe, good_classify_swipe_by_components])
+def test_classify_swipe_passes_correct_implementations(good, capsys):
+    checks.classify_swipe(good)
+    assert capsys.readouterr().out == "classify_swipe: 7 cases passed\n"
+
+
+@pytest.mark.parametrize("wrong, hint", [
+    (lambda f, m, min_magnitude=0.5: _swipe_variant(f, m, min_magnitude, backwards=True), "other way"),
+    (lambda f, m, min_magnitude=0.5: _swipe_variant(f, m, min_magnitude, combine=np.mean), "mean"),
+    (lambda f, m, min_magnitude=0.5: _swipe_variant(f, m, min_magnitude, combine=lambda p, axis: p[0]), "one frame pair"),
+    (lambda f, m, min_magnitude=0.5: _swipe_variant(f, m, min_magnitude, y_up=True), "up and down are exchanged"),
+    (lambda f, m, min_magnitude=0.5: _swipe_variant(f, m, min_magnitude)[0], r"a pair \(label, m\)"),
+    (lambda f, m, min_magnitude=0.5: __import__("motionlab.gesture", fromlist=["x"]).classify_swipe(f, m),
+     "calls motionlab.gesture.classify_swipe"),
+])
+def test_classify_swipe_rejects_typical_mistakes(wrong, hint):
+    with pytest.raises(AssertionError, match=hint):
+        checks.classify_swipe(wrong)

@@ -1,5 +1,6 @@
 """Checks for unit 6, applications: path smoothing and the stabilizing correction, the IoU cost matrix and
-one association step, the flow inside a box, dominant motion, the FOE and the time to contact."""
+one association step, the flow inside a box, dominant motion and the swipe's label, the FOE and the time to
+contact."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import numpy as np
 from ._core import Case, close, compare_arrays, describe, hint_transposed, run_check
 
 __all__ = ["moving_average", "stabilizing_corrections", "iou_matrix", "associate", "box_motion",
-           "dominant_motion", "focus_of_expansion", "time_to_contact"]
+           "dominant_motion", "classify_swipe", "focus_of_expansion", "time_to_contact"]
 
 
 # ------------------------------------------------------------------ moving_average (stabilization)
@@ -497,6 +498,88 @@ def dominant_motion(student):
     return run_check("dominant_motion", student, reference, cases, compare=_compare_vector,
                      hints=[_hint_nan, _hint_components_swapped, _hint_all_pixels],
                      forbidden=["motionlab.gesture"])
+
+
+# ------------------------------------------------------------------ classify_swipe (gestures)
+
+def _swipe_clip(velocities, shape=(12, 16), patch=(slice(3, 8), slice(4, 10))):
+    """Frames that carry their own index, and a flow method that knows how the clip moves.
+
+    Frame t is filled with t. The flow from frame a to frame b is (b - a) times the velocity of
+    the earlier frame on a patch (still elsewhere), so asking for the flow backwards reverses it.
+    """
+    velocities = np.asarray(velocities, dtype=np.float64)
+    frames = np.stack([np.full(shape, t, dtype=np.float64) for t in range(len(velocities) + 1)])
+
+    def flow_method(I1, I2):
+        a, b = int(I1[0, 0]), int(I2[0, 0])
+        U, V = np.zeros(shape), np.zeros(shape)
+        U[patch], V[patch] = (b - a) * velocities[min(a, b)]
+        return U, V
+
+    return frames, flow_method
+
+
+def _compare_swipe(actual, expected, case):
+    if not isinstance(actual, (tuple, list)) or len(actual) != 2:
+        return f"expected a pair (label, m), got {describe(actual)}"
+    label, total = actual
+    if not close(total, expected[1], atol=1e-9):
+        try:
+            shown = np.round(np.asarray(total, dtype=float), 4).tolist()
+        except (TypeError, ValueError):
+            shown = describe(total)
+        return f"m: expected {np.round(expected[1], 4).tolist()}, got {shown}"
+    if label != expected[0]:
+        return f"label: expected {expected[0]!r}, got {label!r} for m = {np.round(expected[1], 4).tolist()}"
+    return None
+
+
+def _hint_swipe(actual, expected, case):
+    if not isinstance(actual, (tuple, list)) or len(actual) != 2:
+        return None
+    label, total = actual
+    frames, flow_method = case.args
+    min_magnitude = case.kwargs.get("min_magnitude", 0.5)
+    from motionlab.gesture import dominant_motion as dominant
+
+    pairs = [dominant(*flow_method(a, b), min_magnitude=min_magnitude) for a, b in zip(frames[:-1], frames[1:])]
+    if close(total, -expected[1], atol=1e-9) and not close(total, expected[1], atol=1e-9):
+        return ("m points the other way: the flow must go from each frame to the next one, "
+                "flow_method(frames[t], frames[t + 1]).")
+    if len(pairs) > 1 and close(total, np.mean(pairs, axis=0), atol=1e-9):
+        return "m is the mean of the pairs' dominant motions; the exercise asks for their sum."
+    if len(pairs) > 1 and (close(total, pairs[0], atol=1e-9) or close(total, pairs[-1], atol=1e-9)):
+        return "m comes from one frame pair only; sum the dominant motion of every consecutive pair (T - 1 of them)."
+    if close(total, expected[1], atol=1e-9) and {label, expected[0]} == {"up", "down"}:
+        return ("up and down are exchanged: image rows grow downwards, so a hand moving up has v < 0, "
+                "and e_up = (0, -1).")
+    if close(total, expected[1], atol=1e-9) and {label, expected[0]} <= {"up", "down", "left", "right"}:
+        return "the label is not the direction of largest m · e_d: compare the projections on all four unit vectors."
+    return None
+
+
+def classify_swipe(student):
+    """Check ``classify_swipe(frames, flow_method, min_magnitude=0.5)`` (unit 6, gestures)."""
+    from motionlab.gesture import classify_swipe as reference
+    from motionlab.gesture import dominant_motion as dominant
+
+    def dominant_motion_stand_in(U, V, min_magnitude=0.5):
+        return dominant(U, V, min_magnitude=min_magnitude)
+
+    cases = [
+        Case("a swipe to the right over 4 frames", _swipe_clip([(2.0, 0.1), (2.5, -0.1), (2.0, 0.0)])),
+        Case("a swipe up (v < 0) over 5 frames", _swipe_clip([(0.2, -1.5), (-0.1, -2.0), (0.0, -2.5), (0.1, -1.0)])),
+        Case("a swipe down with a sideways drift", _swipe_clip([(0.8, 1.2), (0.9, 1.4), (0.7, 1.1)])),
+        Case("a left swipe that starts moving up", _swipe_clip([(-0.6, -1.0), (-2.5, 0.2), (-3.0, 0.3), (-2.0, 0.1)])),
+        Case("a left swipe that ends moving down", _swipe_clip([(-3.0, 0.1), (-2.5, 0.2), (-0.3, 1.0)])),
+        Case("two frames only", _swipe_clip([(1.0, -3.0)])),
+        Case("a higher min_magnitude (slow pairs are ignored)", _swipe_clip([(0.5, 0.5), (1.0, 2.5), (0.4, 0.4)]),
+             {"min_magnitude": 1.0}),
+    ]
+    return run_check("classify_swipe", student, reference, cases, compare=_compare_swipe, hints=[_hint_swipe],
+                     forbidden=["motionlab.gesture.classify_swipe", "motionlab.gesture.swipe_direction"],
+                     stand_ins={"dominant_motion": dominant_motion_stand_in})
 
 
 # ------------------------------------------------------------------ focus_of_expansion (navigation)
