@@ -559,3 +559,69 @@ def test_classify_swipe_passes_correct_implementations(good, capsys):
 def test_classify_swipe_rejects_typical_mistakes(wrong, hint):
     with pytest.raises(AssertionError, match=hint):
         checks.classify_swipe(wrong)
+
+
+# ------------------------------------------------------------------ second correct versions of the first four
+
+def good_moving_average_polyfit(path, radius):
+    """np.polyfit on each window, column by column (a full window's line passes through its mean)."""
+    path = np.asarray(path, dtype=float)
+    T = len(path)
+    out = path.copy()
+    for t in range(T):
+        lo, hi = max(0, t - radius), min(T, t + radius + 1)
+        if hi - lo >= 2:
+            for k in range(path.shape[1]):
+                out[t, k] = np.polyval(np.polyfit(np.arange(lo, hi), path[lo:hi, k], 1), t)
+    return out
+
+
+def good_iou_matrix_by_corners(a, b):
+    a = np.asarray(a, float).reshape(-1, 4)
+    b = np.asarray(b, float).reshape(-1, 4)
+    a1, a2 = a[:, None, :2], a[:, None, :2] + a[:, None, 2:]
+    b1, b2 = b[None, :, :2], b[None, :, :2] + b[None, :, 2:]
+    inter = np.prod(np.clip(np.minimum(a2, b2) - np.maximum(a1, b1), 0, None), axis=-1)
+    union = np.prod(a[:, None, 2:], axis=-1) + np.prod(b[None, :, 2:], axis=-1) - inter
+    return np.divide(inter, union, out=np.zeros_like(inter), where=union > 0)
+
+
+def good_dominant_motion_masked(U, V, min_magnitude=0.5):
+    speed = np.hypot(U, V)
+    moving = np.nan_to_num(speed, nan=0.0) > min_magnitude
+    if moving.sum() == 0:
+        return np.array([0.0, 0.0])
+    return np.array([np.mean(U[moving]), np.mean(V[moving])])
+
+
+def good_foe_normal_equations(U, V, min_magnitude=0.05):
+    rows, cols = np.indices(U.shape, dtype=float)
+    use = np.isfinite(U) & np.isfinite(V) & (np.hypot(U, V) > min_magnitude)
+    u, v, x, y = U[use], V[use], cols[use], rows[use]
+    A = np.stack([v, -u], axis=1)
+    return tuple(np.linalg.solve(A.T @ A, A.T @ (v * x - u * y)))
+
+
+@pytest.mark.parametrize("name, good, count", [
+    ("moving_average", good_moving_average_polyfit, 6),
+    ("iou_matrix", good_iou_matrix_by_corners, 6),
+    ("dominant_motion", good_dominant_motion_masked, 5),
+    ("focus_of_expansion", good_foe_normal_equations, 5),
+])
+def test_a_second_correct_implementation_passes(name, good, count, capsys):
+    getattr(checks, name)(good)
+    assert capsys.readouterr().out == f"{name}: {count} cases passed\n"
+
+
+def corrections_smoothing_matrix_entries(path, size, radius=10):
+    from motionlab.stabilize import moving_average as reference
+
+    path = np.asarray(path, dtype=float)
+    smooth = reference(path.reshape(len(path), 6), radius).reshape(path.shape)
+    to3 = lambda A: np.vstack([A, [0, 0, 1]])
+    return np.array([(to3(S) @ np.linalg.inv(to3(C)))[:2] for C, S in zip(path, smooth)])
+
+
+def test_stabilizing_corrections_names_smoothing_the_matrix_entries():
+    with pytest.raises(AssertionError, match="smoothed the entries of the 2x3 matrices"):
+        checks.stabilizing_corrections(corrections_smoothing_matrix_entries)
