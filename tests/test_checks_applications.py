@@ -409,14 +409,14 @@ def good_box_motion_masked(U, V, box):
 
 
 def _box_motion_with(U, V, box, *, statistic=np.median, angle=lambda u, v: np.degrees(np.arctan2(v, u)),
-                     clip=True, transposed=False):
+                     clip=True, transposed=False, nan_separately=False):
     x, y, w, h = box
     if clip:
         x, y = max(x, 0), max(y, 0)
     region = (slice(x, box[0] + w), slice(y, box[1] + h)) if transposed else (slice(y, box[1] + h), slice(x, box[0] + w))
     u, v = U[region], V[region]
     ok = np.isfinite(u) & np.isfinite(v)
-    mu, mv = statistic(u[ok]), statistic(v[ok])
+    mu, mv = (statistic(u), statistic(v)) if nan_separately else (statistic(u[ok]), statistic(v[ok]))
     return float(np.hypot(mu, mv)), float(angle(mu, mv))
 
 
@@ -450,6 +450,7 @@ def test_box_motion_passes_correct_implementations(good, capsys):
     (lambda U, V, box: _box_motion_with(U, V, box, clip=False), "Clip"),
     (box_motion_median_speed, "median of the speeds"),
     (box_motion_with_nan, "NaN"),
+    (lambda U, V, box: _box_motion_with(U, V, box, statistic=np.nanmedian, nan_separately=True), "both u and v are finite"),
     (lambda U, V, box: __import__("motionlab.track", fromlist=["x"]).box_motion(U, V, box), "calls motionlab.track.box_motion"),
 ])
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")  # the wrong versions take medians of empty selections

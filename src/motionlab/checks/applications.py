@@ -413,6 +413,9 @@ def _hint_box_motion(actual, expected, case):
     tok = np.isfinite(tu) & np.isfinite(tv)
     if tok.any() and close(got, _speed_direction(np.median(tu[tok]), np.median(tv[tok])), atol=1e-6):
         return "the box is read transposed: a box (x, y, w, h) covers U[y:y + h, x:x + w], rows (y) first."
+    if close(got, _speed_direction(np.nanmedian(u), np.nanmedian(v)), atol=1e-6):
+        return ("a pixel whose u is NaN has no flow at all: leave it out of v's median too (keep the pixels "
+                "where both u and v are finite).")
     if np.isnan(got).any():
         return "the result holds NaN: leave out the pixels whose flow is NaN (np.isfinite) before the median."
     return None
