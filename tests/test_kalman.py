@@ -465,3 +465,64 @@ def test_viz_draw_ellipse_spans_n_std_sigma_along_the_axes():
     drawn = viz.draw_ellipse(frame, (40, 30), rotated, n_std=1, color=(0, 255, 0))
     ys, xs = np.nonzero(drawn[..., 1])
     assert np.corrcoef(xs, ys)[0, 1] > 0.6  # an outline with axes 3:1 along y = x (a circle would give 0)
+
+
+# --------------------------------------------------------------------------- control input, NIS test, gate
+
+def test_kf_predict_with_control_input_equals_filterpy():
+    from filterpy.kalman import predict as filterpy_predict
+
+    rng = np.random.default_rng(60)
+    F, Q = rng.normal(size=(4, 4)), np.eye(4) * 0.3
+    B, u = rng.normal(size=(4, 2)), rng.normal(size=2)
+    x, P = rng.normal(size=4), np.eye(4) + 0.1
+    x_pred, P_pred = kalman.kf_predict(x, P, F, Q, B, u)
+    x_fp, P_fp = filterpy_predict(x.copy(), P.copy(), F, Q, u, B)
+    np.testing.assert_allclose(x_pred, x_fp, atol=1e-12)
+    np.testing.assert_allclose(P_pred, P_fp, atol=1e-12)
+    np.testing.assert_allclose(kalman.kf_predict(x, P, F, Q)[0], F @ x, atol=1e-12)
+    with pytest.raises(ValueError, match="B and u must be given together"):
+        kalman.kf_predict(x, P, F, Q, B=B)
+    with pytest.raises(ValueError, match=r"B must have shape \(4, 3\)"):
+        kalman.kf_predict(x, P, F, Q, B, np.ones(3))
+
+
+def test_nis_consistency_is_the_mean_over_measured_steps_with_scipy_chi2_bounds():
+    rng = np.random.default_rng(61)
+    T, m = 40, 2
+    S = np.array([np.diag(rng.uniform(0.5, 2.0, size=m)) for _ in range(T)])
+    y = rng.normal(size=(T, m)) * np.sqrt(np.diagonal(S, axis1=1, axis2=2))
+    y[[3, 17]] = np.nan  # two steps without a measurement
+    mean, low, high = kalman.nis_consistency(y, S, 0.95)
+    keep = ~np.isnan(y[:, 0])
+    by_hand = np.sum(y[keep] ** 2 / np.diagonal(S, axis1=1, axis2=2)[keep], axis=1).mean()
+    assert mean == pytest.approx(by_hand, rel=1e-12)
+    N = int(keep.sum())
+    assert (low, high) == pytest.approx((stats.chi2.ppf(0.025, N * m) / N, stats.chi2.ppf(0.975, N * m) / N))
+
+
+def test_nis_consistency_of_simulated_true_model_falls_inside_most_of_the_time():
+    rng = np.random.default_rng(62)
+    F, H, Q, R = kalman.constant_velocity_model(2, process_var=0.1, measurement_var=2.0)
+    inside = 0
+    for _ in range(40):
+        _, zs = simulate(rng, F, H, Q, R, np.zeros(4), np.eye(4), 60)
+        result = kalman.batch_filter(zs, F, H, Q, R, np.zeros(4), np.eye(4))
+        mean, low, high = kalman.nis_consistency(result.innovation, result.S)
+        inside += low <= mean <= high
+    assert inside >= 34  # 95 % expected: 38 of 40
+
+
+def test_nearest_in_gate_uses_scipy_mahalanobis_and_the_chi2_quantile():
+    rng = np.random.default_rng(63)
+    x, P = np.array([10.0, 5.0, 1.0, 0.0]), np.diag([4.0, 1.0, 1.0, 1.0])
+    H, R = np.hstack([np.eye(2), np.zeros((2, 2))]), np.array([[1.0, 0.3], [0.3, 2.0]])
+    S = H @ P @ H.T + R
+    for _ in range(20):
+        candidates = H @ x + rng.normal(scale=4.0, size=(5, 2))
+        d2 = np.array([scipy_mahalanobis(c, H @ x, np.linalg.inv(S)) ** 2 for c in candidates])
+        best = int(np.argmin(d2))
+        want = best if d2[best] <= stats.chi2.ppf(0.99, 2) else None
+        assert kalman.nearest_in_gate(candidates, x, P, H, R, 0.99) == want
+    assert kalman.nearest_in_gate(None, x, P, H, R) is None
+    assert kalman.nearest_in_gate(np.zeros((0, 2)), x, P, H, R) is None

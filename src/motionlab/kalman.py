@@ -66,6 +66,8 @@ __all__ = [
     "mahalanobis_squared",
     "gate_threshold",
     "rmse",
+    "nis_consistency",
+    "nearest_in_gate",
 ]
 
 #: The notes' dynamic model: position += velocity (dt = 1), velocity constant.
@@ -213,12 +215,21 @@ def _update(x, P, z, H, R):
     return x + K @ y, P_post, y, S, K
 
 
-def kf_predict(x, P, F, Q):
-    """Reference for the exercise ``kf_predict``: the notes' ``predict_state`` in matrix form.
+def kf_predict(x, P, F, Q, B=None, u=None):
+    r"""Reference for the exercise ``kf_predict``: the prediction with the notes' control inputs.
 
-    Same as :func:`predict`: returns ``(F x, F P F^T + Q)`` with ``x`` of shape (n,).
+    :math:`\bar x = F x + B u`, :math:`\bar P = F P F^\top + Q`; without ``B`` and ``u``
+    it is :func:`predict`. ``B`` is ``(n, l)``, ``u`` is ``(l,)`` (a known input such as an
+    acceleration command); a known input moves the mean and adds no uncertainty.
     """
-    return predict(x, P, F, Q)
+    x_pred, P_pred = predict(x, P, F, Q)
+    if (B is None) != (u is None):
+        raise ValueError("B and u must be given together (a control matrix and its input), or neither")
+    if B is not None:
+        u = _vector(u, "u")
+        B = _matrix(B, "B", (x_pred.shape[0], u.shape[0]), f" (n = {x_pred.shape[0]} from x, l = {u.shape[0]} from u)")
+        x_pred = x_pred + B @ u
+    return x_pred, P_pred
 
 
 def kf_update(x, P, z, H, R):
@@ -823,3 +834,53 @@ def rmse(estimate, truth) -> float:
     if not np.any(known):
         return float("nan")
     return float(np.sqrt(np.mean(np.sum((estimate[known] - truth[known]) ** 2, axis=1))))
+
+
+# --------------------------------------------------------------------------- references of the unit's later exercises
+
+def nis_consistency(innovation, S, confidence: float = 0.95) -> tuple[float, float, float]:
+    r"""The mean NIS of one run and the interval a consistent filter's mean falls in.
+
+    Over the ``N`` steps that had a measurement (rows of ``innovation`` that are not NaN),
+    :math:`N \cdot \overline{\mathrm{NIS}}` follows :math:`\chi^2_{N m}`, so the two-sided
+    ``confidence`` interval of the mean is :func:`chi2_interval` ``(m, N, confidence)``.
+
+    Parameters
+    ----------
+    innovation : ndarray (T, m)
+        ``FilterResult.innovation``; NaN rows where there was no measurement.
+    S : ndarray (T, m, m)
+        ``FilterResult.S``.
+    confidence : float
+        In (0, 1).
+
+    Returns
+    -------
+    (mean_nis, low, high) : tuple of float
+    """
+    y = _as_float_array(innovation, "innovation")
+    if y.ndim != 2:
+        raise ValueError(f"innovation must have shape (T, m), got {y.shape}")
+    measured = ~np.isnan(y).any(axis=1)
+    if not measured.any():
+        raise ValueError("innovation has no measured step (every row is NaN)")
+    S = _as_float_array(S, "S")
+    if S.shape != y.shape + y.shape[-1:]:
+        raise ValueError(f"S must have shape {y.shape + y.shape[-1:]} (from innovation), got {S.shape}")
+    values = nis(y[measured], S[measured])
+    low, high = chi2_interval(y.shape[1], int(measured.sum()), confidence)
+    return float(values.mean()), low, high
+
+
+def nearest_in_gate(candidates, x, P, H, R, probability: float = 0.99) -> int | None:
+    """The index of the candidate nearest the prediction, if it lies inside the gate; else None.
+
+    Nearest in :func:`mahalanobis_squared`; inside means ``d^2 <=``
+    :func:`gate_threshold` ``(m, probability)``. No candidates (``None`` or shape
+    ``(0, m)``) gives None. :func:`gated_track` makes this choice at every frame.
+    """
+    if candidates is None or np.size(candidates) == 0:
+        return None
+    d2 = mahalanobis_squared(candidates, x, P, H, R)
+    best = int(np.argmin(d2))
+    return best if d2[best] <= gate_threshold(np.shape(H)[0], probability) else None
