@@ -14,11 +14,6 @@ H1 = np.array([[1.0, 0.0]])
 
 # --------------------------------------------------------------------------- correct implementations
 
-def good_kf_predict(x, P, F, Q):
-    F = np.asarray(F, float)
-    return F @ np.asarray(x, float), F @ np.asarray(P, float) @ F.T + np.asarray(Q, float)
-
-
 def good_kf_update(x, P, z, H, R):
     """The simple form P = (I - K H) P, with an explicit inverse."""
     x, P, z, H, R = (np.asarray(a, float) for a in (x, P, z, H, R))
@@ -37,21 +32,47 @@ def good_kf_update_joseph(x, P, z, H, R):
 
 
 def good_predict_state(state, covariance, process_noise):
-    return good_kf_predict(state, covariance, F1, process_noise)
+    F = F1
+    return F @ np.asarray(state, float), F @ np.asarray(covariance, float) @ F.T + np.asarray(process_noise, float)
 
 
 def good_update_state(state_predict, covariance_predict, measurement, measurement_noise):
     return good_kf_update(state_predict, covariance_predict, [measurement], H1, [[measurement_noise]])
 
 
+def good_kf_predict_with_control(x, P, F, Q, B=None, u=None):
+    """A second correct prediction: the input as an explicit sum over its columns."""
+    x_pred = np.asarray(F, float) @ np.asarray(x, float)
+    if B is not None:
+        for j in range(len(u)):
+            x_pred = x_pred + np.asarray(B, float)[:, j] * u[j]
+    return x_pred, np.asarray(F, float) @ np.asarray(P, float) @ np.asarray(F, float).T + Q
+
+
 def test_correct_implementations_pass(capsys):
     assert checks.predict_state(good_predict_state) == 6
     assert checks.update_state(good_update_state) == 6
-    assert checks.kf_predict(good_kf_predict) == 6
     assert checks.kf_update(good_kf_update) == 5
     assert checks.kf_update(good_kf_update_joseph) == 5
-    out = capsys.readouterr().out
-    assert "predict_state: 6 cases passed" in out and "kf_update: 5 cases passed" in out
+    assert capsys.readouterr().out == ("predict_state: 6 cases passed\nupdate_state: 6 cases passed\n"
+                                       "kf_update: 5 cases passed\nkf_update: 5 cases passed\n")
+
+
+def good_kf_predict(x, P, F, Q, B=None, u=None):
+    F = np.asarray(F, float)
+    x_pred = F @ np.asarray(x, float) + (0 if B is None else np.asarray(B, float) @ np.asarray(u, float))
+    return x_pred, F @ np.asarray(P, float) @ F.T + np.asarray(Q, float)
+
+
+@pytest.mark.parametrize("implementation", [good_kf_predict, good_kf_predict_with_control])
+def test_correct_kf_predict_with_control_input_passes(implementation, capsys):
+    assert checks.kf_predict(implementation) == 8
+    assert capsys.readouterr().out == "kf_predict: 8 cases passed\n"
+
+
+def test_kf_predict_without_the_control_arguments_is_told_to_take_them():
+    with pytest.raises(AssertionError, match=r"unexpected keyword argument 'B'"):
+        checks.kf_predict(lambda x, P, F, Q: (F @ x, F @ P @ F.T + Q))
 
 
 def test_scalar_loop_implementation_of_the_notes_passes(capsys):
@@ -111,9 +132,9 @@ def test_listing_update_is_rejected_for_row_scaling():
 # --------------------------------------------------------------------------- wrong predictions
 
 def _predict_with(covariance_rule):
-    def kf_predict(x, P, F, Q):
+    def kf_predict(x, P, F, Q, B=None, u=None):
         x, P, F, Q = (np.asarray(a, float) for a in (x, P, F, Q))
-        return F @ x, covariance_rule(P, F, Q)
+        return F @ x + (0 if B is None else B @ u), covariance_rule(P, F, Q)
     return kf_predict
 
 
@@ -131,6 +152,7 @@ WRONG_PREDICTIONS = [
     ("no Q", lambda P, F, Q: F @ P @ F.T, r"without the process noise: add Q"),
     ("elementwise", lambda P, F, Q: F * P * F.T + Q, r"element by element"),
     ("F P F + Q", lambda P, F, Q: F @ P @ F + Q, r"F P F \+ Q: the second F must be transposed"),
+    ("F (P + Q) F^T", lambda P, F, Q: F @ (P + Q) @ F.T, r"F \(P \+ Q\) Fᵀ: the process noise went through"),
 ]
 
 
@@ -357,3 +379,410 @@ def test_unfinished_exercise_says_not_implemented():
 def test_a_result_that_is_not_a_pair_is_explained():
     with pytest.raises(AssertionError, match=r"expected a tuple of 2 arrays \(x, P\)"):
         checks.kf_predict(lambda x, P, F, Q: np.asarray(F) @ np.asarray(x))
+
+
+# --------------------------------------------------------------------------- issue 14's slips
+
+def test_x_plus_k_times_y_is_named_as_a_broadcast():
+    """The likeliest Kalman bug: K (2, 1) * y (1,) is a (2, 1) column; x (2,) + it is a (2, 2) "state"."""
+
+    def update_state(state_predict, covariance_predict, measurement, measurement_noise):
+        x, P = np.asarray(state_predict, float), np.asarray(covariance_predict, float)
+        S = H1 @ P @ H1.T + measurement_noise
+        K = P @ H1.T @ np.linalg.inv(S)
+        return x + K * (measurement - H1 @ x), (np.eye(2) - K @ H1) @ P
+
+    with pytest.raises(AssertionError, match=r"expected shape \(2,\), got shape \(2, 2\)[\s\S]*broadcasts into a "
+                                             r"\(2, 2\) matrix[\s\S]*K @ y"):
+        checks.update_state(update_state)
+
+
+def test_b_times_u_broadcast_is_named_too():
+    def kf_predict(x, P, F, Q, B=None, u=None):
+        x_pred = F @ x + (0 if B is None else B * u)
+        return x_pred, F @ P @ F.T + Q
+
+    with pytest.raises(AssertionError, match=r"B \* u[\s\S]*broadcasts into a \(2, 2\) matrix"):
+        checks.kf_predict(kf_predict)
+
+
+CONTROL_SLIPS = [
+    ("input ignored", lambda x, F, B, u: F @ x, r"control input is missing from the state"),
+    ("input through F", lambda x, F, B, u: F @ (x + B @ u), r"B u went through F"),
+    ("input subtracted", lambda x, F, B, u: F @ x - B @ u, r"control input was subtracted"),
+]
+
+
+@pytest.mark.parametrize("label, rule, hint", CONTROL_SLIPS, ids=[c[0] for c in CONTROL_SLIPS])
+def test_control_input_slips_are_named(label, rule, hint):
+    def kf_predict(x, P, F, Q, B=None, u=None):
+        return (F @ x if B is None else rule(x, F, B, u)), F @ P @ F.T + Q
+
+    with pytest.raises(AssertionError, match=hint):
+        checks.kf_predict(kf_predict)
+
+
+def test_control_input_in_the_covariance_is_named():
+    def kf_predict(x, P, F, Q, B=None, u=None):
+        P_pred = F @ P @ F.T + Q
+        if B is None:
+            return F @ x, P_pred
+        return F @ x + B @ u, P_pred + B @ B.T
+
+    with pytest.raises(AssertionError, match=r"adds no uncertainty"):
+        checks.kf_predict(kf_predict)
+
+
+def _joseph_without_krk(x, P, z, H, R):
+    S = H @ P @ H.T + R
+    K = P @ H.T @ np.linalg.inv(S)
+    I_KH = np.eye(len(x)) - K @ H
+    return x + K @ (z - H @ x), I_KH @ P @ I_KH.T
+
+
+def _upside_down_gain(x, P, z, H, R):
+    S = H @ P @ H.T + R
+    PHt = (P @ H.T)[:, 0]
+    K = S[0, 0] / PHt
+    return x + K * (z - H @ x)[0], (np.eye(len(x)) - np.outer(1 / K, H[0])) @ P
+
+
+def _swapped_weights(x, P, z, H, R):
+    S = H @ P @ H.T + R
+    K = P @ H.T @ np.linalg.inv(S)
+    return x + (1 - K[:, 0]) * (z - H @ x)[0], (np.eye(len(x)) - K @ H) @ P
+
+
+@pytest.mark.parametrize("mistake, hint", [
+    (_joseph_without_krk, r"Joseph form without its second term[\s\S]*K R Kᵀ"),
+    (_upside_down_gain, r"your gain is inverted"),
+    (_swapped_weights, r"your gain is inverted"),
+], ids=["Joseph without K R K^T", "S / (P H^T)", "1 - K"])
+def test_issue_14_update_slips_are_named_in_both_exercises(mistake, hint):
+    with pytest.raises(AssertionError, match=hint):
+        checks.update_state(_as_notes_update(_update_with(mistake)))
+    with pytest.raises(AssertionError, match=hint):
+        checks.kf_update(_update_with(mistake))
+
+
+def test_in_place_covariance_change_names_p():
+    def kf_update(x, P, z, H, R):
+        x_new, P_new = good_kf_update(x, P, z, H, R)
+        P[:] = P_new
+        return x_new, P
+
+    with pytest.raises(AssertionError, match=r"argument 2, `P`, in place.*P = P.copy\(\)"):
+        checks.kf_update(kf_update)
+
+
+# --------------------------------------------------------------------------- kalman_filter (the loop)
+
+def _is_missing(z):
+    return z is None or np.all(np.isnan(np.asarray(z, dtype=float)))
+
+
+def good_kalman_filter(measurements, F, H, Q, R, x0, P0):
+    """The notes' loop, calling the student's kf_predict and kf_update (stand-ins in the check)."""
+    x, P = x0, P0
+    xs, Ps = [], []
+    for z in measurements:
+        x, P = kf_predict(x, P, F, Q)  # noqa: F821 - the check binds it
+        if not _is_missing(z):
+            x, P = kf_update(x, P, np.atleast_1d(np.asarray(z, dtype=float)), H, R)  # noqa: F821
+        xs.append(x)
+        Ps.append(P)
+    return np.array(xs), np.array(Ps)
+
+
+def good_kalman_filter_preallocated(measurements, F, H, Q, R, x0, P0):
+    Z = [None if z is None else np.atleast_1d(np.asarray(z, dtype=float)) for z in measurements]
+    xs = np.empty((len(Z), len(x0)))
+    Ps = np.empty((len(Z), len(x0), len(x0)))
+    x, P = np.asarray(x0, float), np.asarray(P0, float)
+    for k, z in enumerate(Z):
+        x_pred, P_pred = kf_predict(x, P, F, Q)  # noqa: F821
+        measured = z is not None and not np.isnan(z).any()
+        x, P = kf_update(x_pred, P_pred, z, H, R) if measured else (x_pred, P_pred)  # noqa: F821
+        xs[k], Ps[k] = x, P
+    return xs, Ps
+
+
+@pytest.mark.parametrize("implementation", [good_kalman_filter, good_kalman_filter_preallocated])
+def test_correct_kalman_filter_passes(implementation, capsys):
+    assert checks.kalman_filter(implementation) == 5
+    assert capsys.readouterr().out == "kalman_filter: 5 cases passed\n"
+
+
+def test_kalman_filter_is_checked_with_the_course_steps_standing_in():
+    """A wrong kf_predict in the notebook is that exercise's mistake, not the loop's."""
+    namespace = {"np": np, "_is_missing": _is_missing,
+                 "kf_predict": lambda x, P, F, Q: (F @ x, P + Q),  # the student's wrong predict
+                 "kf_update": good_kf_update}
+    exec(compile(__import__("inspect").getsource(good_kalman_filter), "<notebook>", "exec"), namespace)
+    checks.kalman_filter(namespace["good_kalman_filter"])
+
+
+def _loop(order="predict-update", missing="predict", store="estimate"):
+    def kalman_filter(measurements, F, H, Q, R, x0, P0):
+        x, P = x0, P0
+        xs, Ps = [], []
+        for z in measurements:
+            gone = _is_missing(z)
+            if gone and missing == "skip":
+                continue
+            if gone and missing == "hold":
+                xs.append(x)
+                Ps.append(P)
+                continue
+            if order == "update-predict":
+                if not gone:
+                    x, P = kf_update(x, P, np.atleast_1d(np.asarray(z, float)), H, R)
+                xs.append(x)
+                Ps.append(P)
+                x, P = kf_predict(x, P, F, Q)
+                continue
+            x_pred, P_pred = kf_predict(x, P, F, Q)
+            if gone and missing == "update-anyway":
+                z = np.full(H.shape[0], np.nan)
+                gone = False
+            x, P = (x_pred, P_pred) if gone else kf_update(x_pred, P_pred, np.atleast_1d(np.asarray(z, float)),
+                                                                  H, R)
+            xs.append(x_pred if store == "prediction" else x)
+            Ps.append(P_pred if store == "prediction" else P)
+        return np.array(xs), np.array(Ps)
+    return kalman_filter
+
+
+WRONG_LOOPS = [
+    ("update before predict", _loop(order="update-predict"), r"updates before it predicts"),
+    ("prediction stored", _loop(store="prediction"), r"stored the prediction of each step"),
+    ("missing steps skipped", _loop(missing="skip"), r"returned 3 rows for 5 steps: it skipped"),
+    ("previous estimate held", _loop(missing="hold"), r"kept the previous estimate"),
+    ("NaN measurement used", _loop(missing="update-anyway"), r"called kf_update with a missing measurement"),
+]
+
+
+@pytest.mark.parametrize("label, loop, hint", WRONG_LOOPS, ids=[w[0] for w in WRONG_LOOPS])
+def test_wrong_kalman_filter_is_rejected_with_its_hint(label, loop, hint):
+    with pytest.raises(AssertionError, match=hint):
+        checks.kalman_filter(loop)
+
+
+def test_kalman_filter_calling_the_batch_filter_is_rejected():
+    from motionlab import kalman
+
+    def kalman_filter(measurements, F, H, Q, R, x0, P0):
+        result = kalman.batch_filter(measurements, F, H, Q, R, x0, P0)
+        return result.x, result.P
+
+    with pytest.raises(AssertionError, match=r"calls motionlab.kalman.batch_filter"):
+        checks.kalman_filter(kalman_filter)
+
+
+# --------------------------------------------------------------------------- constant_velocity_2d
+
+def good_constant_velocity_2d(dt, accel_var):
+    F = np.eye(4)
+    F[0, 2] = F[1, 3] = dt
+    G = np.array([[dt**2 / 2, 0], [0, dt**2 / 2], [dt, 0], [0, dt]])
+    return F, accel_var * G @ G.T
+
+
+def good_constant_velocity_2d_kron(dt, accel_var):
+    F = np.kron(np.array([[1.0, dt], [0.0, 1.0]]), np.eye(2))
+    q = np.array([[dt**4 / 4, dt**3 / 2], [dt**3 / 2, dt**2]])
+    return F, np.kron(accel_var * q, np.eye(2))
+
+
+@pytest.mark.parametrize("implementation", [good_constant_velocity_2d, good_constant_velocity_2d_kron])
+def test_correct_constant_velocity_2d_passes(implementation, capsys):
+    assert checks.constant_velocity_2d(implementation) == 4
+    assert capsys.readouterr().out == "constant_velocity_2d: 4 cases passed\n"
+
+
+def _cv_with(block=None, F=None, order="positions first"):
+    def constant_velocity_2d(dt, accel_var):
+        b = (block or (lambda dt, v: v * np.array([[dt**4 / 4, dt**3 / 2], [dt**3 / 2, dt**2]])))(dt, accel_var)
+        f = F(dt) if F else np.array([[1.0, dt], [0.0, 1.0]])
+        if order == "interleaved":
+            return np.kron(np.eye(2), f), np.kron(np.eye(2), b)
+        return np.kron(f, np.eye(2)), np.kron(b, np.eye(2))
+    return constant_velocity_2d
+
+
+WRONG_MODELS = [
+    ("interleaved state", _cv_with(order="interleaved"), r"ordered \[x, vx, y, vy\]"),
+    ("continuous white noise", _cv_with(block=lambda dt, v: v * np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]])),
+     r"continuous white-noise model"),
+    ("no cross terms", _cv_with(block=lambda dt, v: v * np.diag([dt**4 / 4, dt**2])), r"no position-velocity terms"),
+    ("standard deviation", _cv_with(block=lambda dt, v: np.sqrt(v) * np.array([[dt**4 / 4, dt**3 / 2],
+                                                                               [dt**3 / 2, dt**2]])),
+     r"not to its square root"),
+    ("variance squared", _cv_with(block=lambda dt, v: v**2 * np.array([[dt**4 / 4, dt**3 / 2], [dt**3 / 2, dt**2]])),
+     r"do not square it again"),
+    ("F transposed", _cv_with(F=lambda dt: np.array([[1.0, 0.0], [dt, 1.0]])), r"your F is transposed"),
+    ("F ignores dt", _cv_with(F=lambda dt: np.array([[1.0, 1.0], [0.0, 1.0]])), r"F ignores dt"),
+]
+
+
+@pytest.mark.parametrize("label, model, hint", WRONG_MODELS, ids=[w[0] for w in WRONG_MODELS])
+def test_wrong_constant_velocity_2d_is_rejected_with_its_hint(label, model, hint):
+    with pytest.raises(AssertionError, match=hint):
+        checks.constant_velocity_2d(model)
+
+
+# --------------------------------------------------------------------------- nis_consistency
+
+def good_nis_consistency(innovations, S, confidence=0.95):
+    from scipy import stats
+
+    measured = ~np.isnan(innovations).any(axis=1)
+    y, S = innovations[measured], S[measured]
+    values = [v @ np.linalg.inv(s) @ v for v, s in zip(y, S)]
+    N, m = len(values), innovations.shape[1]
+    tail = (1 - confidence) / 2
+    return float(np.mean(values)), stats.chi2.ppf(tail, N * m) / N, stats.chi2.ppf(1 - tail, N * m) / N
+
+
+def good_nis_consistency_solve(innovations, S, confidence=0.95):
+    from scipy.stats import chi2
+
+    keep = ~np.isnan(innovations[:, 0])
+    y = innovations[keep]
+    nis = np.einsum("ti,ti->t", y, np.linalg.solve(S[keep], y[..., None])[..., 0])
+    dof = y.size
+    low, high = chi2.interval(confidence, dof)
+    return nis.mean(), low / len(y), high / len(y)
+
+
+@pytest.mark.parametrize("implementation", [good_nis_consistency, good_nis_consistency_solve])
+def test_correct_nis_consistency_passes(implementation, capsys):
+    assert checks.nis_consistency(implementation) == 4
+    assert capsys.readouterr().out == "nis_consistency: 4 cases passed\n"
+
+
+def _nis_with(nis="inverse", skip_nan=True, mean_over="measured", interval="mean", quantiles="two-sided"):
+    def nis_consistency(innovations, S, confidence=0.95):
+        from scipy import stats
+
+        T, m = innovations.shape
+        keep = ~np.isnan(innovations).any(axis=1) if skip_nan else np.ones(T, bool)
+        y, s = innovations[keep], S[keep]
+        inner = s if nis == "times" else np.linalg.inv(s)
+        values = np.einsum("ti,tij,tj->t", y, inner, y)
+        if nis == "per-dimension":
+            values = values / m
+        N = len(values)
+        mean = values.sum() / (T if mean_over == "all" else N)
+        n = T if interval == "all steps" else N
+        tail = (1 - confidence) / 2 if quantiles == "two-sided" else 1 - confidence
+        q = np.array([tail, 1 - tail])
+        if interval == "single":
+            low, high = stats.chi2.ppf(q, m)
+        elif interval == "sum":
+            low, high = stats.chi2.ppf(q, n * m)
+        else:
+            low, high = stats.chi2.ppf(q, n * m) / n
+        return mean, low, high
+    return nis_consistency
+
+
+WRONG_NIS = [
+    ("y S y", _nis_with(nis="times"), r"you multiplied by S"),
+    ("NaN kept", _nis_with(skip_nan=False), r"mean NIS is NaN"),
+    ("divided by m", _nis_with(nis="per-dimension"), r"divided the NIS by m = 2"),
+    ("mean over all steps", _nis_with(mean_over="all"), r"averaged over all 20 steps; only the 18"),
+    ("interval of one NIS", _nis_with(interval="single"), r"interval is that of a single NIS"),
+    ("interval of the sum", _nis_with(interval="sum"), r"divide the χ² quantiles by N"),
+    ("interval over all steps", _nis_with(interval="all steps"), r"interval counts all 20 steps"),
+    ("one-sided quantiles", _nis_with(quantiles="one-sided"), r"interval is one-sided"),
+]
+
+
+@pytest.mark.parametrize("label, implementation, hint", WRONG_NIS, ids=[w[0] for w in WRONG_NIS])
+def test_wrong_nis_consistency_is_rejected_with_its_hint(label, implementation, hint):
+    with pytest.raises(AssertionError, match=hint):
+        checks.nis_consistency(implementation)
+
+
+# --------------------------------------------------------------------------- mahalanobis_gate
+
+def good_mahalanobis_gate(candidates, x_pred, P_pred, H, R, probability=0.99):
+    from scipy import stats
+
+    if len(candidates) == 0:
+        return None
+    S = H @ P_pred @ H.T + R
+    S_inv = np.linalg.inv(S)
+    d2 = [(z - H @ x_pred) @ S_inv @ (z - H @ x_pred) for z in candidates]
+    best = int(np.argmin(d2))
+    return best if d2[best] <= stats.chi2.ppf(probability, len(S)) else None
+
+
+def good_mahalanobis_gate_vectorized(candidates, x_pred, P_pred, H, R, probability=0.99):
+    from scipy.stats import chi2
+
+    candidates = np.asarray(candidates, float).reshape(-1, H.shape[0])
+    y = candidates - H @ x_pred
+    d2 = np.sum(y * np.linalg.solve(H @ P_pred @ H.T + R, y.T).T, axis=1)
+    inside = np.flatnonzero(d2 <= chi2.ppf(probability, H.shape[0]))
+    return None if inside.size == 0 else int(inside[np.argmin(d2[inside])])
+
+
+@pytest.mark.parametrize("implementation", [good_mahalanobis_gate, good_mahalanobis_gate_vectorized])
+def test_correct_mahalanobis_gate_passes(implementation, capsys):
+    assert checks.mahalanobis_gate(implementation) == 8
+    assert capsys.readouterr().out == "mahalanobis_gate: 8 cases passed\n"
+
+
+def _gate_with(distance="mahalanobis", with_r=True, dof=None, squared=True, nearest=True):
+    def mahalanobis_gate(candidates, x_pred, P_pred, H, R, probability=0.99):
+        from scipy import stats
+
+        if len(candidates) == 0:
+            return None
+        y = candidates - H @ x_pred
+        S = H @ P_pred @ H.T + (R if with_r else 0)
+        d2 = np.sum(y * np.linalg.solve(S, y.T).T, axis=1) if distance == "mahalanobis" else np.sum(y**2, axis=1)
+        d = d2 if squared else np.sqrt(d2)
+        inside = np.flatnonzero(d <= stats.chi2.ppf(probability, dof or H.shape[0]))
+        if inside.size == 0:
+            return None
+        return int(inside[np.argmin(d[inside])]) if nearest else int(inside[0])
+    return mahalanobis_gate
+
+
+WRONG_GATES = [
+    ("Euclidean distance", _gate_with(distance="euclidean"), r"your distance is Euclidean"),
+    ("S without R", _gate_with(with_r=False), r"your S is H P Hᵀ: the measurement noise is missing"),
+    ("one degree of freedom", _gate_with(dof=1), r"1 degree of freedom[\s\S]*m = 2"),
+    ("d instead of d^2", _gate_with(squared=False), r"compared d, not d²"),
+    ("first inside, not nearest", _gate_with(nearest=False), r"took the first candidate inside the gate"),
+]
+
+
+@pytest.mark.parametrize("label, implementation, hint", WRONG_GATES, ids=[w[0] for w in WRONG_GATES])
+def test_wrong_mahalanobis_gate_is_rejected_with_its_hint(label, implementation, hint):
+    with pytest.raises(AssertionError, match=hint):
+        checks.mahalanobis_gate(implementation)
+
+
+def test_gate_returning_the_candidate_instead_of_its_index_is_explained():
+    def mahalanobis_gate(candidates, x_pred, P_pred, H, R, probability=0.99):
+        i = good_mahalanobis_gate(candidates, x_pred, P_pred, H, R, probability)
+        return None if i is None else candidates[i]
+
+    with pytest.raises(AssertionError, match=r"expected the index of a candidate \(an int\) or None, got array"):
+        checks.mahalanobis_gate(mahalanobis_gate)
+
+
+def test_every_check_runs_in_under_two_seconds():
+    import time
+
+    for check, implementation in ((checks.kf_predict, good_kf_predict), (checks.kalman_filter, good_kalman_filter),
+                                  (checks.constant_velocity_2d, good_constant_velocity_2d),
+                                  (checks.nis_consistency, good_nis_consistency),
+                                  (checks.mahalanobis_gate, good_mahalanobis_gate)):
+        start = time.perf_counter()
+        check(implementation)
+        assert time.perf_counter() - start < 2.0, check.__name__

@@ -1,26 +1,30 @@
-"""Checks for unit 5, the Kalman filter: the notes' two functions and their matrix form.
+"""Checks for unit 5, the Kalman filter: the notes' two functions, their general matrix form, and
+what is built on them.
 
 ``predict_state`` / ``update_state`` are the notes' 1-D example (state ``[position,
-velocity]``, ``F = [[1, 1], [0, 1]]``, ``H = [[1, 0]]``); ``kf_predict`` / ``kf_update``
-are the same two steps for any ``F, Q, H, R``. All four must be the textbook filter
-(``P <- F P F^T + Q``, ``P <- (I - K H) P`` or its Joseph form), so the hints know the
-notes' listing's two simplifications and the usual slips.
+velocity]``, ``kalman.NOTES_F``, ``kalman.NOTES_H``); ``kf_predict`` (with the notes' control
+input ``B u``) / ``kf_update`` (any number of measured values) are the two steps for any model.
+They must be the textbook filter (``P <- F P F^T + Q``, ``P <- (I - K H) P`` or its Joseph
+form), so the hints know the notes' listing's two simplifications and the usual slips.
+``kalman_filter`` is the loop over a sequence (missing measurements predict only),
+``constant_velocity_2d`` the 2-D model, ``nis_consistency`` the NIS test and
+``mahalanobis_gate`` the gate of the tracker.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from ..kalman import NOTES_F as _F1  # the notes' model, written once in the library
+from ..kalman import NOTES_H as _H1
 from ._core import Case, close, compare_tuple_of_arrays, run_check
 
-__all__ = ["predict_state", "update_state", "kf_predict", "kf_update"]
+__all__ = ["predict_state", "update_state", "kf_predict", "kf_update", "kalman_filter", "constant_velocity_2d",
+           "nis_consistency", "mahalanobis_gate"]
 
 _FORBIDDEN = ["cv2.KalmanFilter", "motionlab.kalman", "filterpy.kalman.KalmanFilter",
               "filterpy.kalman.predict", "filterpy.kalman.update"]
 _ATOL = 1e-9
-
-_F1 = np.array([[1.0, 1.0], [0.0, 1.0]])
-_H1 = np.array([[1.0, 0.0]])
 
 
 def _spd(rng, n, scale=1.0):
@@ -50,7 +54,48 @@ def _predict_args(case):
     if len(args) == 3:  # predict_state(state, covariance, process_noise)
         x, P, Q = args
         return x, P, _F1, Q
-    return tuple(args)
+    return tuple(args[:4])
+
+
+def _control(case):
+    """(B, u) of a kf_predict case with a control input, else None."""
+    B = case.kwargs.get("B", case.args[4] if len(case.args) > 4 else None)
+    u = case.kwargs.get("u", case.args[5] if len(case.args) > 5 else None)
+    if B is None or u is None:
+        return None
+    return np.asarray(B, dtype=np.float64), np.asarray(u, dtype=np.float64)
+
+
+def _hint_broadcast_state(actual, expected, case):
+    pair = _pair(actual)
+    if pair is None:
+        return None
+    n = np.shape(expected[0])[0]
+    if pair[0].shape == (n, n) and n > 1:
+        return (f"your state has shape ({n}, {n}), not ({n},): a product with *, such as K * y or B * u with a "
+                f"column of shape ({n}, 1), gives a ({n}, 1) column, and adding it to the ({n},) state broadcasts "
+                f"into a ({n}, {n}) matrix instead of raising. Use the matrix product @ (K @ y is ({n},)).")
+    return None
+
+
+def _hint_control(actual, expected, case):
+    pair, control = _pair(actual), _control(case)
+    if pair is None or control is None:
+        return None
+    x, P, F, Q = _predict_args(case)
+    B, u = control
+    if _close(pair[0], F @ x) and not _close(pair[0], expected[0]):
+        return ("the control input is missing from the state: a known input moves the mean, x̄ = F x + B u "
+                "(B and u are optional: use them when they are given).")
+    if _close(pair[0], F @ (x + B @ u)) and not _close(pair[0], expected[0]):
+        return ("B u went through F: it is the move the input causes during the step, added after the motion "
+                "model (F x + B u), not before it.")
+    if _close(pair[0], F @ x - B @ u) and not _close(pair[0], expected[0]):
+        return "the control input was subtracted: x̄ = F x + B u."
+    if _close(pair[1], expected[1] + B @ B.T) or _close(pair[1], expected[1] + np.outer(B @ u, B @ u)):
+        return ("your covariance grew with the control input. A known input moves the mean but adds no "
+                "uncertainty: P̄ = F P Fᵀ + Q, with or without B u.")
+    return None
 
 
 def _hint_column_state(actual, expected, case):
@@ -75,6 +120,7 @@ def _predict_variants(case):
         "no_transpose": F @ P @ F + Q,
         "no_q": F @ P @ F.T,
         "elementwise": F * P * F.T + Q,
+        "q_inside": F @ (P + Q) @ F.T,
     }
 
 
@@ -116,6 +162,14 @@ def _hint_no_q(actual, expected, case):
     return None
 
 
+def _hint_q_inside(actual, expected, case):
+    pair = _pair(actual)
+    if pair is not None and _close(pair[1], _predict_variants(case)["q_inside"]) and not _close(pair[1], expected[1]):
+        return ("you computed F (P + Q) Fᵀ: the process noise went through the motion model. Q is the "
+                "uncertainty the step itself adds, after the motion: P̄ = F P Fᵀ + Q.")
+    return None
+
+
 def _hint_elementwise(actual, expected, case):
     pair = _pair(actual)
     if pair is not None and _close(pair[1], _predict_variants(case)["elementwise"]) and not _close(pair[1], expected[1]):
@@ -133,15 +187,15 @@ def _hint_state_not_moved(actual, expected, case):
     return None
 
 
-_PREDICT_HINTS = [_hint_column_state, _hint_p_plus_q, _hint_one_sided, _hint_transposed_f, _hint_no_q,
-                  _hint_elementwise, _hint_state_not_moved]
+_PREDICT_HINTS = [_hint_column_state, _hint_broadcast_state, _hint_control, _hint_p_plus_q, _hint_q_inside,
+                  _hint_one_sided, _hint_transposed_f, _hint_no_q, _hint_elementwise, _hint_state_not_moved]
 
 
 def _reference(name):
-    def call(*args):
+    def call(*args, **kwargs):
         from motionlab import kalman
 
-        return getattr(kalman, name)(*args)
+        return getattr(kalman, name)(*args, **kwargs)
 
     call.__name__ = name
     return call
@@ -166,7 +220,7 @@ def predict_state(student):
 
 
 def kf_predict(student):
-    """Check ``kf_predict(x, P, F, Q)`` on models of 1 to 4 states."""
+    """Check ``kf_predict(x, P, F, Q, B=None, u=None)`` on models of 1 to 4 states, with and without input."""
     rng = np.random.default_rng(51)
     dt = 0.5
     F4 = np.block([[np.eye(2), dt * np.eye(2)], [np.zeros((2, 2)), np.eye(2)]])
@@ -180,6 +234,12 @@ def kf_predict(student):
         Case("a random 3-state model", (rng.normal(size=3), _spd(rng, 3), rng.normal(size=(3, 3)), _spd(rng, 3, 0.2))),
         Case("zero process noise, non-symmetric F", (np.array([1.0, -2.0]), _spd(rng, 2), np.array([[0.5, 2.0], [0.0, 1.0]]),
                                                     np.zeros((2, 2)))),
+        Case("the notes' model pushed by a known acceleration u = [0.2], B = [[0.5], [1]] (keywords B=, u=)",
+             (np.array([1.94, 0.75]), np.array([[0.4, 0.2], [0.2, 0.3]]), _F1.copy(), 0.1 * np.eye(2)),
+             {"B": np.array([[0.5], [1.0]]), "u": np.array([0.2])}),
+        Case("2-D constant velocity with a 2-D acceleration input (B of shape (4, 2), positional)",
+             (rng.normal(size=4), _spd(rng, 4), F4, np.kron(q4, np.eye(2)),
+              np.vstack([dt**2 / 2 * np.eye(2), dt * np.eye(2)]), np.array([1.5, -0.5]))),
     ]
     return run_check("kf_predict", student, _reference("kf_predict"), cases,
                      compare=compare_tuple_of_arrays(["x", "P"], atol=_ATOL),
@@ -288,6 +348,41 @@ def _hint_covariance_not_updated(actual, expected, case):
     return None
 
 
+def _hint_joseph_without_krk(actual, expected, case):
+    pair = _pair(actual)
+    if pair is None:
+        return None
+    x, P, z, H, R = _update_args(case)
+    _, _, K = _textbook_update(x, P, z, H, R)
+    I_KH = np.eye(len(x)) - K @ H
+    if _close(pair[1], I_KH @ P @ I_KH.T) and not _close(pair[1], expected[1]):
+        return ("your covariance is (I - K H) P (I - K H)ᵀ: the Joseph form without its second term. The "
+                "measurement's own noise enters through the gain: add K R Kᵀ (or use the simple form (I - K H) P).")
+    return None
+
+
+def _hint_inverted_gain(actual, expected, case):
+    pair = _pair(actual)
+    if pair is None:
+        return None
+    x, P, z, H, R = _update_args(case)
+    S = H @ P @ H.T + R
+    _, _, K = _textbook_update(x, P, z, H, R)
+    y = z - H @ x
+    candidates = []
+    if H.shape[0] == 1:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            candidates.append(x + (S[0, 0] / (P @ H.T)[:, 0]) * y[0])  # S / (P Hᵀ): the ratio upside down
+        candidates.append(x + (1 - K[:, 0]) * y[0])  # weights swapped: 1 - K
+    if H.shape[0] == H.shape[1]:
+        candidates.append(x + np.linalg.solve(P, S) @ y)  # S P⁻¹
+    if any(np.all(np.isfinite(c)) and _close(pair[0], c) for c in candidates) and not _close(pair[0], expected[0]):
+        return ("your gain is inverted: K = P Hᵀ S⁻¹ is the prediction's uncertainty divided by the innovation's "
+                "(a vague prediction or a precise sensor gives K near 1, never above). Yours divides the other way "
+                "round, or weighs the prediction by K instead of the measurement.")
+    return None
+
+
 def _hint_plus_khp(actual, expected, case):
     pair = _pair(actual)
     if pair is None:
@@ -314,9 +409,9 @@ def _hint_inverse_elementwise(actual, expected, case):
     return None
 
 
-_UPDATE_HINTS = [_hint_column_state, _hint_listing_rows, _hint_r_dropped, _hint_velocity_residual,
-                 _hint_residual_sign, _hint_covariance_not_updated, _hint_plus_khp, _hint_inverse_elementwise,
-                 _hint_update_elementwise]
+_UPDATE_HINTS = [_hint_column_state, _hint_broadcast_state, _hint_listing_rows, _hint_r_dropped,
+                 _hint_velocity_residual, _hint_residual_sign, _hint_inverted_gain, _hint_covariance_not_updated,
+                 _hint_joseph_without_krk, _hint_plus_khp, _hint_inverse_elementwise, _hint_update_elementwise]
 
 
 def update_state(student):
@@ -355,3 +450,382 @@ def kf_update(student):
     return run_check("kf_update", student, _reference("kf_update"), cases,
                      compare=compare_tuple_of_arrays(["x", "P"], atol=_ATOL),
                      hints=_UPDATE_HINTS, forbidden=_FORBIDDEN)
+
+
+# --------------------------------------------------------------------------- the filter loop
+
+def _reference_kalman_filter(measurements, F, H, Q, R, x0, P0):
+    from motionlab import kalman
+
+    result = kalman.batch_filter(measurements, F, H, Q, R, x0, P0)
+    return result.x, result.P
+
+
+def _missing(z) -> bool:
+    return z is None or bool(np.all(np.isnan(np.asarray(z, dtype=np.float64))))
+
+
+def _loop_variant(case, *, update_first=False, store_prediction=False, missing="predict"):
+    """The loop with one slip, built on the library's steps: what a student's loop would return."""
+    from motionlab import kalman
+
+    measurements, F, H, Q, R, x, P = case.args
+    xs, Ps = [], []
+    for z in measurements:
+        if missing == "skip" and _missing(z):
+            continue
+        if missing == "hold" and _missing(z):
+            xs.append(np.asarray(x, float))
+            Ps.append(np.asarray(P, float))
+            continue
+        if update_first:
+            if not _missing(z):
+                x, P = kalman.kf_update(x, P, np.atleast_1d(np.asarray(z, float)), H, R)
+            xs.append(x)
+            Ps.append(P)
+            x, P = kalman.kf_predict(x, P, F, Q)
+            continue
+        x_pred, P_pred = kalman.kf_predict(x, P, F, Q)
+        x, P = x_pred, P_pred
+        if not _missing(z):
+            x, P = kalman.kf_update(x_pred, P_pred, np.atleast_1d(np.asarray(z, float)), H, R)
+        xs.append(x_pred if store_prediction else x)
+        Ps.append(P_pred if store_prediction else P)
+    return np.array(xs), np.array(Ps)
+
+
+def _hint_loop_order(actual, expected, case):
+    pair = _pair(actual)
+    if pair is None:
+        return None
+    if close(pair, _loop_variant(case, update_first=True), atol=1e-7):
+        return ("your loop updates before it predicts. x0, P0 is the belief *before* the first measurement, so each "
+                "step predicts first (to the time of the measurement) and then updates, as in the notes' loop.")
+    if close(pair, _loop_variant(case, store_prediction=True), atol=1e-7):
+        return ("you stored the prediction of each step, not its estimate: keep what the update returns "
+                "(the prediction only where the measurement is missing).")
+    return None
+
+
+def _hint_loop_missing(actual, expected, case):
+    pair = _pair(actual)
+    if pair is None:
+        return None
+    T = len(case.args[0])
+    if len(pair[0]) < T and close(pair, _loop_variant(case, missing="skip"), atol=1e-7):
+        return (f"your loop returned {len(pair[0])} rows for {T} steps: it skipped the steps without a measurement. "
+                f"Time still passes in such a step: predict, keep the prediction as the estimate, and store it.")
+    if close(pair, _loop_variant(case, missing="hold"), atol=1e-7):
+        return ("at a step without a measurement your loop kept the previous estimate. Time passes even when "
+                "nothing is measured: predict (the object moves, P grows) and keep the prediction.")
+    if np.isnan(pair[0]).any() and not np.isnan(np.asarray(expected[0])).any():
+        return ("NaN in your estimates: a missing measurement (None, or NaN) was used in an update. Test for it "
+                "(z is None, or np.isnan) and only predict at that step.")
+    return None
+
+
+def _kf_update_stand_in(x, P, z, H, R):
+    """The course's kf_update, standing in for the student's while their loop is checked."""
+    from motionlab import kalman
+
+    if _missing(z):
+        raise ValueError("your loop called kf_update with a missing measurement (None or NaN): at a step without "
+                         "one, only predict, and keep the prediction as the estimate")
+    return kalman.kf_update(x, P, z, H, R)
+
+
+def kalman_filter(student):
+    """Check ``kalman_filter(measurements, F, H, Q, R, x0, P0) -> (xs, Ps)``, with the course's steps standing in."""
+    from motionlab import kalman
+
+    notes = (kalman.NOTES_F, kalman.NOTES_H, 0.1 * np.eye(2), np.array([[0.5]]), np.zeros(2), np.eye(2))
+    F2, H2, Q2, R2 = kalman.constant_velocity_model(2, dt=1.0, process_var=0.3, measurement_var=4.0)
+    rng = np.random.default_rng(54)
+    track = np.cumsum(rng.normal(1.0, 2.0, size=(7, 2)), axis=0)
+    track[[2, 3]] = np.nan
+    cases = [
+        Case("the notes' five measurements", ([1.2, 2.1, 3.5, 4.8, 6.2], *notes)),
+        Case("the notes' measurements with the third and fourth missing (None)", ([1.2, 2.1, None, None, 6.2], *notes)),
+        Case("a missing first measurement (None)", ([None, 2.1, 3.5], *notes)),
+        Case("measurements as a (T, 1) array with a NaN row", (np.array([[1.2], [np.nan], [3.5], [4.8]]), *notes)),
+        Case("2-D positions (T, 2) with two NaN rows", (track, F2, H2, Q2, R2, np.zeros(4), np.eye(4) * 100.0)),
+    ]
+    return run_check("kalman_filter", student, _reference_kalman_filter, cases,
+                     compare=compare_tuple_of_arrays(["xs", "Ps"], atol=1e-8),
+                     hints=[_hint_column_state, _hint_loop_missing, _hint_loop_order],
+                     forbidden=["cv2.KalmanFilter", "filterpy.kalman", "motionlab.kalman.batch_filter",
+                                "motionlab.kalman.KalmanFilter", "motionlab.kalman.gated_track"],
+                     stand_ins={"kf_predict": kalman.kf_predict, "kf_update": _kf_update_stand_in})
+
+
+# --------------------------------------------------------------------------- the 2-D constant-velocity model
+
+def _reference_constant_velocity_2d(dt, accel_var):
+    from motionlab import kalman
+
+    model = kalman.constant_velocity_model(2, dt, process_var=accel_var)
+    return model.F, model.Q
+
+
+def _cv_blocks(dt, var):
+    return {
+        "discrete": var * np.array([[dt**4 / 4, dt**3 / 2], [dt**3 / 2, dt**2]]),
+        "continuous": var * np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]]),
+        "diagonal": var * np.diag([dt**4 / 4, dt**2]),
+        "std": np.sqrt(var) * np.array([[dt**4 / 4, dt**3 / 2], [dt**3 / 2, dt**2]]),
+        "squared": var**2 * np.array([[dt**4 / 4, dt**3 / 2], [dt**3 / 2, dt**2]]),
+    }
+
+
+def _hint_cv_order(actual, expected, case):
+    pair = _pair(actual)
+    if pair is None or pair[1].shape != (4, 4):
+        return None
+    dt, var = case.args
+    F_interleaved = np.kron(np.eye(2), np.array([[1.0, dt], [0.0, 1.0]]))
+    Q_interleaved = np.kron(np.eye(2), _cv_blocks(dt, var)["discrete"])
+    if (_close(pair[0], F_interleaved) or _close(pair[1], Q_interleaved)) and not _close(pair, expected):
+        return ("your state is ordered [x, vx, y, vy]; this course orders it positions first, [x, y, vx, vy] "
+                "(so that H = [I 0] picks the position). Each 2x2 block of the 1-D model acts on entries "
+                "(0, 2) and (1, 3): np.kron(block, np.eye(2)).")
+    return None
+
+
+def _hint_cv_q(actual, expected, case):
+    pair = _pair(actual)
+    if pair is None or pair[1].shape != (4, 4) or _close(pair[1], expected[1]):
+        return None
+    dt, var = case.args
+    blocks = _cv_blocks(dt, var)
+    said = {
+        "continuous": ("your Q is the continuous white-noise model (dt³/3, dt²/2, dt). The exercise asks for the "
+                       "discrete one: an acceleration a, constant during the step, moves the position by a dt²/2 "
+                       "and the velocity by a dt, so Q = σ² G Gᵀ with G = (dt²/2, dt)."),
+        "diagonal": ("your Q has no position-velocity terms. One random acceleration moves both the position "
+                     "and the velocity, so their noise is correlated: the off-diagonal entry is σ² dt³/2."),
+        "std": "accel_var is a variance: Q is proportional to it, not to its square root.",
+        "squared": "accel_var is already a variance (σ²): do not square it again.",
+    }
+    for key, message in said.items():
+        for Q in (np.kron(blocks[key], np.eye(2)), np.kron(np.eye(2), blocks[key])):
+            if _close(pair[1], Q):
+                return message
+    return None
+
+
+def _hint_cv_f(actual, expected, case):
+    pair = _pair(actual)
+    if pair is None or pair[0].shape != (4, 4) or _close(pair[0], expected[0]):
+        return None
+    dt, _ = case.args
+    if _close(pair[0].T, expected[0]):
+        return "your F is transposed: the position gets dt times the velocity, so dt sits in the position rows."
+    if _close(pair[0], _reference_constant_velocity_2d(1.0, 1.0)[0]) and dt != 1:
+        return f"your F ignores dt (here {dt:g}): the position moves by dt times the velocity."
+    return None
+
+
+def constant_velocity_2d(student):
+    """Check ``constant_velocity_2d(dt, accel_var) -> (F, Q)``, state [x, y, vx, vy]."""
+    cases = [
+        Case("dt = 1, accel_var = 1", (1.0, 1.0)),
+        Case("dt = 0.5, accel_var = 0.3", (0.5, 0.3)),
+        Case("dt = 2, accel_var = 0.05", (2.0, 0.05)),
+        Case("dt = 0.1, accel_var = 4", (0.1, 4.0)),
+    ]
+    return run_check("constant_velocity_2d", student, _reference_constant_velocity_2d, cases,
+                     compare=compare_tuple_of_arrays(["F", "Q"], atol=1e-12),
+                     hints=[_hint_cv_order, _hint_cv_f, _hint_cv_q],
+                     forbidden=["motionlab.kalman", "filterpy.common"])
+
+
+# --------------------------------------------------------------------------- the NIS test
+
+def _reference_nis_consistency(innovations, S, confidence=0.95):
+    from motionlab import kalman
+
+    return kalman.nis_consistency(innovations, S, confidence)
+
+
+def _compare_triple(actual, expected, case):
+    if not isinstance(actual, (tuple, list)) or len(actual) != 3:
+        from ._core import describe
+
+        return f"expected a tuple of 3 numbers (mean_nis, low, high), got {describe(actual)}"
+    for name, a, e in zip(("mean_nis", "low", "high"), actual, expected):
+        try:
+            a = float(a)
+        except (TypeError, ValueError):
+            return f"{name}: expected a number, got {type(a).__name__}"
+        if not np.isclose(a, e, rtol=1e-7, atol=1e-9):
+            return f"{name}: expected {e:.6g}, got {a:.6g}"
+    return None
+
+
+def _nis_values(y, S, rule="inverse"):
+    keep = ~np.isnan(y).any(axis=1)
+    y, S = y[keep], S[keep]
+    if rule == "inverse":
+        return np.einsum("ti,ti->t", y, np.linalg.solve(S, y[..., None])[..., 0])
+    return np.einsum("ti,tij,tj->t", y, S, y)
+
+
+def _hint_nis(actual, expected, case):
+    if not isinstance(actual, (tuple, list)) or len(actual) != 3:
+        return None
+    from scipy import stats
+
+    y, S = (np.asarray(a, float) for a in case.args[:2])
+    confidence = case.args[2] if len(case.args) > 2 else case.kwargs.get("confidence", 0.95)
+    T, m = y.shape
+    N = int((~np.isnan(y).any(axis=1)).sum())
+    try:
+        mean, low, high = (float(v) for v in actual)
+    except (TypeError, ValueError):
+        return None
+    e_mean, e_low, e_high = expected
+    tail = (1 - confidence) / 2
+
+    def near(a, b):
+        return bool(np.isclose(a, b, rtol=1e-6, atol=1e-9))
+
+    if np.isnan(mean):
+        return ("your mean NIS is NaN: the rows of NaN are steps without a measurement. They have no innovation; "
+                "leave them out (of the mean and of the count N).")
+    if not near(mean, e_mean):
+        if near(mean, _nis_values(y, S, "times").mean()):
+            return "you multiplied by S: the NIS divides by it, yᵀ S⁻¹ y (np.linalg.solve(S, y), or the inverse)."
+        if near(mean, e_mean / m):
+            return f"you divided the NIS by m = {m}. NIS = yᵀ S⁻¹ y has mean m; the χ² interval expects it undivided."
+        if near(mean, e_mean * N / T):
+            return f"you averaged over all {T} steps; only the {N} with a measurement have an innovation."
+        return None
+    if near(low, stats.chi2.ppf(tail, m)) and near(high, stats.chi2.ppf(1 - tail, m)):
+        return (f"your interval is that of a single NIS (χ² with m = {m} degrees of freedom). The mean of N "
+                f"independent values is much tighter: N times the mean is χ² with N m degrees of freedom.")
+    if near(low, stats.chi2.ppf(tail, N * m)) and near(high, stats.chi2.ppf(1 - tail, N * m)):
+        return "your interval bounds the sum of the N values: divide the χ² quantiles by N to bound their mean."
+    if near(low, stats.chi2.ppf(tail, T * m) / T) and near(high, stats.chi2.ppf(1 - tail, T * m) / T):
+        return f"your interval counts all {T} steps; N is the {N} steps with a measurement."
+    if near(low, stats.chi2.ppf(1 - confidence, N * m) / N) or near(high, stats.chi2.ppf(confidence, N * m) / N):
+        return (f"your interval is one-sided: a {confidence:.0%} two-sided interval leaves {tail:.1%} in each tail, "
+                f"so the quantiles are (1 - confidence) / 2 and (1 + confidence) / 2.")
+    return None
+
+
+def nis_consistency(student):
+    """Check ``nis_consistency(innovations, S, confidence=0.95) -> (mean_nis, low, high)``."""
+    rng = np.random.default_rng(55)
+
+    def run(T, m, missing=(), scale=1.0):
+        S = np.array([_spd(rng, m, scale) for _ in range(T)])
+        y = np.array([rng.multivariate_normal(np.zeros(m), s) for s in S])
+        y[list(missing)] = np.nan
+        return y, S
+
+    cases = [
+        Case("one measured value (m = 1), 20 steps", run(20, 1)),
+        Case("m = 1 with two missing steps (NaN rows)", run(20, 1, missing=(4, 11))),
+        Case("positions (m = 2), 30 steps, three missing, correlated S", run(30, 2, missing=(0, 14, 15), scale=3.0)),
+        Case("m = 2, confidence 0.99", (*run(25, 2, missing=(7,)), 0.99)),
+    ]
+    return run_check("nis_consistency", student, _reference_nis_consistency, cases, compare=_compare_triple,
+                     hints=[_hint_nis], forbidden=["motionlab.kalman", "filterpy"])
+
+
+# --------------------------------------------------------------------------- the gate
+
+def _reference_gate(candidates, x, P, H, R, probability=0.99):
+    from motionlab import kalman
+
+    return kalman.nearest_in_gate(candidates, x, P, H, R, probability)
+
+
+def _compare_index(actual, expected, case):
+    if actual is not None and not isinstance(actual, (int, np.integer)) or isinstance(actual, bool):
+        from ._core import describe
+
+        return f"expected the index of a candidate (an int) or None, got {describe(actual)}"
+    if expected is None and actual is not None:
+        return f"expected None (no candidate inside the gate), got index {int(actual)}"
+    if expected is not None and actual is None:
+        return f"expected index {expected} (a candidate inside the gate), got None"
+    if actual is not None and int(actual) != expected:
+        return f"expected index {expected}, got index {int(actual)}"
+    return None
+
+
+def _gate_variant(case, *, distance="mahalanobis", with_r=True, dof=None, squared=True, nearest=True):
+    from scipy import stats
+
+    candidates, x, P, H, R = (np.asarray(a, float) for a in case.args[:5])
+    probability = case.args[5] if len(case.args) > 5 else case.kwargs.get("probability", 0.99)
+    if candidates.size == 0:
+        return None
+    y = candidates - H @ x
+    S = H @ P @ H.T + (R if with_r else 0)
+    d2 = (np.einsum("ki,ki->k", y, np.linalg.solve(S, y.T).T) if distance == "mahalanobis"
+          else np.sum(y**2, axis=1))
+    d = d2 if squared else np.sqrt(d2)
+    threshold = stats.chi2.ppf(probability, H.shape[0] if dof is None else dof)
+    inside = np.flatnonzero(d <= threshold)
+    if len(inside) == 0:
+        return None
+    return int(inside[np.argmin(d[inside])]) if nearest else int(inside[0])
+
+
+def _gate_hint(cases):
+    """The gate's hint. An index or None says little, so a slip is named only if it also gives the
+    answers of the cases the student's function already passed (the cases before this one)."""
+
+    def hint(actual, expected, case):
+        earlier = cases[:next(i for i, c in enumerate(cases) if c is case)]
+        for variant, message in _gate_slips(case):
+            got = _gate_variant(case, **variant)
+            if got == expected or not all(_gate_variant(c, **variant) == _reference_gate(*c.args, **c.kwargs)
+                                           for c in earlier):
+                continue
+            if (got is None and actual is None) or (got is not None and actual is not None and int(actual) == got):
+                return message
+        return None
+
+    return hint
+
+
+def _gate_slips(case):
+    m = np.shape(case.args[3])[0]
+    said = [
+        (dict(distance="euclidean"), "your distance is Euclidean (in pixels). The gate measures the distance in "
+                                     "units of the innovation's spread: d² = yᵀ S⁻¹ y, with y = z - H x̄."),
+        (dict(with_r=False), "your S is H P Hᵀ: the measurement noise is missing. A candidate's spread around the "
+                             "prediction is the prediction's plus the sensor's, S = H P Hᵀ + R."),
+        (dict(dof=1), f"your threshold is the χ² quantile with 1 degree of freedom; d² of an m-dimensional "
+                      f"measurement has m = {m}."),
+        (dict(squared=False), "you compared d, not d², with the χ² quantile: the quantile bounds the squared "
+                              "distance."),
+        (dict(nearest=False), "you took the first candidate inside the gate; take the nearest one (smallest d²)."),
+    ]
+    return said
+
+
+def mahalanobis_gate(student):
+    """Check ``mahalanobis_gate(candidates, x_pred, P_pred, H, R, probability=0.99) -> int | None``."""
+    H = np.hstack([np.eye(2), np.zeros((2, 2))])
+    x = np.array([100.0, 50.0, 2.0, 0.0])
+    P_long = np.diag([40.0, 2.0, 1.0, 1.0])  # uncertain along x, sure along y
+    R = np.diag([4.0, 4.0])
+    cases = [
+        Case("one candidate near the prediction", (np.array([[101.0, 51.0]]), x, P_long, H, R)),
+        Case("no candidates (an empty (0, 2) array)", (np.zeros((0, 2)), x, P_long, H, R)),
+        Case("far along x (where P is large) beats near along y (where it is small)",
+             (np.array([[100.0, 57.0], [112.0, 50.0]]), x, P_long, H, R)),
+        Case("only a false detection, outside the gate", (np.array([[100.0, 64.0]]), x, P_long, H, R)),
+        Case("inside only once R is counted", (np.array([[100.0, 56.0]]), x, P_long, H, R)),
+        Case("between the 1- and 2-degree-of-freedom gates", (np.array([[100.0, 57.0]]), x, P_long, H, R)),
+        Case("the first inside the gate is not the nearest", (np.array([[100.0, 55.0], [101.0, 50.5]]), x, P_long, H, R)),
+        Case("a correlated 2-D belief, probability 0.95",
+             (np.array([[96.0, 47.0], [104.0, 47.0]]), x, np.array([[9.0, 6.0, 0, 0], [6.0, 9.0, 0, 0],
+                                                                    [0, 0, 1.0, 0], [0, 0, 0, 1.0]]), H, R, 0.95)),
+    ]
+    return run_check("mahalanobis_gate", student, _reference_gate, cases, compare=_compare_index,
+                     hints=[_gate_hint(cases)], forbidden=["motionlab.kalman", "scipy.spatial.distance"])
