@@ -786,3 +786,71 @@ def test_every_check_runs_in_under_two_seconds():
         start = time.perf_counter()
         check(implementation)
         assert time.perf_counter() - start < 2.0, check.__name__
+
+
+# --------------------------------------------------------------------------- gated_tracker
+
+def good_gated_tracker(candidates, F, H, Q, R, x0, P0):
+    x, P = x0, P0
+    xs = []
+    for frame in candidates:
+        x, P = kf_predict(x, P, F, Q)  # noqa: F821 - the check binds the course's steps
+        if frame is not None and len(frame):
+            chosen = mahalanobis_gate(frame, x, P, H, R)  # noqa: F821
+            if chosen is not None:
+                x, P = kf_update(x, P, frame[chosen], H, R)  # noqa: F821
+        xs.append(x)
+    return np.array(xs)
+
+
+def good_gated_tracker_preallocated(candidates, F, H, Q, R, x0, P0):
+    xs = np.empty((len(candidates), len(x0)))
+    x, P = np.asarray(x0, float), np.asarray(P0, float)
+    for t, frame in enumerate(candidates):
+        x, P = kf_predict(x, P, F, Q)  # noqa: F821
+        chosen = None if frame is None else mahalanobis_gate(np.asarray(frame).reshape(-1, 2), x, P, H, R)  # noqa: F821
+        x, P = (x, P) if chosen is None else kf_update(x, P, np.asarray(frame)[chosen], H, R)  # noqa: F821
+        xs[t] = x
+    return xs
+
+
+@pytest.mark.parametrize("implementation", [good_gated_tracker, good_gated_tracker_preallocated])
+def test_correct_gated_tracker_passes(implementation, capsys):
+    assert checks.gated_tracker(implementation) == 2
+    assert capsys.readouterr().out == "gated_tracker: 2 cases passed\n"
+
+
+def _tracker_with(skip_empty=False, gate=True, store="estimate"):
+    def gated_tracker(candidates, F, H, Q, R, x0, P0):
+        from scipy import stats
+
+        x, P = x0, P0
+        xs = []
+        for frame in candidates:
+            empty = frame is None or len(frame) == 0
+            if empty and skip_empty:
+                continue
+            x_pred, P_pred = kf_predict(x, P, F, Q)  # noqa: F821
+            x, P = x_pred, P_pred
+            if not empty:
+                y = np.asarray(frame) - H @ x
+                d2 = np.sum(y * np.linalg.solve(H @ P @ H.T + R, y.T).T, axis=1)
+                best = int(np.argmin(d2))
+                if not gate or d2[best] <= stats.chi2.ppf(0.99, 2):
+                    x, P = kf_update(x, P, np.asarray(frame)[best], H, R)  # noqa: F821
+            xs.append(x_pred if store == "prediction" else x)
+        return np.array(xs)
+    return gated_tracker
+
+
+WRONG_TRACKERS = [
+    ("empty frames skipped", _tracker_with(skip_empty=True), r"returned 6 rows for 8 frames"),
+    ("gate ignored", _tracker_with(gate=False), r"updates with a candidate the gate rejects"),
+    ("prediction stored", _tracker_with(store="prediction"), r"stored each frame's prediction"),
+]
+
+
+@pytest.mark.parametrize("label, tracker, hint", WRONG_TRACKERS, ids=[w[0] for w in WRONG_TRACKERS])
+def test_wrong_gated_tracker_is_rejected_with_its_hint(label, tracker, hint):
+    with pytest.raises(AssertionError, match=hint):
+        checks.gated_tracker(tracker)

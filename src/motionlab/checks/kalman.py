@@ -17,10 +17,10 @@ import numpy as np
 
 from ..kalman import NOTES_F as _F1  # the notes' model, written once in the library
 from ..kalman import NOTES_H as _H1
-from ._core import Case, close, compare_tuple_of_arrays, run_check
+from ._core import Case, close, compare_arrays, compare_tuple_of_arrays, run_check
 
 __all__ = ["predict_state", "update_state", "kf_predict", "kf_update", "kalman_filter", "constant_velocity_2d",
-           "nis_consistency", "mahalanobis_gate"]
+           "nis_consistency", "mahalanobis_gate", "gated_tracker"]
 
 _FORBIDDEN = ["cv2.KalmanFilter", "motionlab.kalman", "filterpy.kalman.KalmanFilter",
               "filterpy.kalman.predict", "filterpy.kalman.update"]
@@ -829,3 +829,75 @@ def mahalanobis_gate(student):
     ]
     return run_check("mahalanobis_gate", student, _reference_gate, cases, compare=_compare_index,
                      hints=[_gate_hint(cases)], forbidden=["motionlab.kalman", "scipy.spatial.distance"])
+
+
+# --------------------------------------------------------------------------- the gated tracker
+
+def _reference_gated_tracker(candidates, F, H, Q, R, x0, P0):
+    from motionlab import kalman
+
+    return kalman.gated_track(candidates, F, H, Q, R, x0, P0, gate_probability=0.99).x
+
+
+def _tracker_variant(case, *, gate=True, empty="predict", store="estimate"):
+    from motionlab import kalman
+
+    candidates, F, H, Q, R, x, P = case.args
+    rows = []
+    for frame in candidates:
+        none = frame is None or np.size(frame) == 0
+        if none and empty == "skip":
+            continue
+        x_pred, P_pred = kalman.kf_predict(x, P, F, Q)
+        x, P = x_pred, P_pred
+        if not none:
+            d2 = kalman.mahalanobis_squared(frame, x, P, H, R)
+            best = int(np.argmin(d2))
+            if not gate or d2[best] <= kalman.gate_threshold(H.shape[0], 0.99):
+                x, P = kalman.kf_update(x, P, np.asarray(frame, float)[best], H, R)
+        rows.append(x_pred if store == "prediction" else x)
+    return np.array(rows)
+
+
+def _hint_tracker(actual, expected, case):
+    if not isinstance(actual, np.ndarray):
+        return None
+    T = len(case.args[0])
+    if len(actual) < T and close(actual, _tracker_variant(case, empty="skip"), atol=1e-7):
+        return (f"your tracker returned {len(actual)} rows for {T} frames: a frame without candidates still "
+                f"passes, so predict, and keep the prediction as that frame's estimate.")
+    if close(actual, _tracker_variant(case, gate=False), atol=1e-7):
+        return ("your tracker updates with a candidate the gate rejects: when mahalanobis_gate returns None, "
+                "the frame is a prediction only.")
+    if close(actual, _tracker_variant(case, store="prediction"), atol=1e-7):
+        return "you stored each frame's prediction; store the estimate after the update (if there was one)."
+    return None
+
+
+def _gate_stand_in(candidates, x_pred, P_pred, H, R, probability=0.99):
+    from motionlab import kalman
+
+    return kalman.nearest_in_gate(candidates, x_pred, P_pred, H, R, probability)
+
+
+def gated_tracker(student):
+    """Check ``gated_tracker(candidates, F, H, Q, R, x0, P0) -> xs (T, n)``, the course's steps and gate standing in."""
+    from motionlab import kalman
+
+    F, H, Q, R = kalman.constant_velocity_model(2, dt=1.0, process_var=0.3, measurement_var=4.0)
+    x0, P0 = np.array([10.0, 20.0, 0.0, 0.0]), np.diag([400.0, 400.0, 25.0, 25.0])
+    path = np.array([[10.0 + 3 * t, 20.0 + 1.5 * t] for t in range(8)])
+    frames = [path[0:1], path[1:2] + 0.5, np.vstack([path[2] - 0.3, [90.0, 5.0]]), None, np.zeros((0, 2)),
+              np.array([[60.0, 80.0]]), path[6:7] + [0.4, -0.2], path[7:8]]
+    cases = [
+        Case("one detection per frame on a straight path", ([p[None] + 0.2 for p in path], F, H, Q, R, x0, P0)),
+        Case("clutter, an empty frame (None), a frame of shape (0, 2), and a false detection far from the track",
+             (frames, F, H, Q, R, x0, P0)),
+    ]
+    return run_check("gated_tracker", student, _reference_gated_tracker, cases,
+                     compare=compare_arrays(atol=1e-7), hints=[_hint_tracker],
+                     forbidden=["cv2.KalmanFilter", "filterpy.kalman", "motionlab.kalman.batch_filter",
+                                "motionlab.kalman.KalmanFilter", "motionlab.kalman.gated_track"],
+                     stand_ins={"kf_predict": kalman.kf_predict, "kf_update": _kf_update_stand_in,
+                                "mahalanobis_gate": _gate_stand_in})
+
