@@ -854,3 +854,61 @@ WRONG_TRACKERS = [
 def test_wrong_gated_tracker_is_rejected_with_its_hint(label, tracker, hint):
     with pytest.raises(AssertionError, match=hint):
         checks.gated_tracker(tracker)
+
+
+# --------------------------------------------------------------------------- rts_smoother
+
+def good_rts_smoother(xs, Ps, F, Q):
+    x_s, P_s = xs.copy(), Ps.copy()
+    for k in range(len(xs) - 2, -1, -1):
+        P_pred = F @ Ps[k] @ F.T + Q
+        G = Ps[k] @ F.T @ np.linalg.inv(P_pred)
+        x_s[k] = xs[k] + G @ (x_s[k + 1] - F @ xs[k])
+        P_s[k] = Ps[k] + G @ (P_s[k + 1] - P_pred) @ G.T
+    return x_s, P_s
+
+
+def good_rts_smoother_lists(xs, Ps, F, Q):
+    """Collected backwards in lists, with solve instead of the inverse."""
+    out_x, out_P = [xs[-1]], [Ps[-1]]
+    for k in range(len(xs) - 2, -1, -1):
+        P_pred = F @ Ps[k] @ F.T + Q
+        G = np.linalg.solve(P_pred, F @ Ps[k]).T
+        out_x.append(xs[k] + G @ (out_x[-1] - F @ xs[k]))
+        out_P.append(Ps[k] + G @ (out_P[-1] - P_pred) @ G.T)
+    return np.array(out_x[::-1]), np.array(out_P[::-1])
+
+
+@pytest.mark.parametrize("implementation", [good_rts_smoother, good_rts_smoother_lists])
+def test_correct_rts_smoother_passes(implementation, capsys):
+    assert checks.rts_smoother(implementation) == 3
+    assert capsys.readouterr().out == "rts_smoother: 3 cases passed\n"
+
+
+def _rts_with(recursive=True, with_q=True, flip=False):
+    def rts_smoother(xs, Ps, F, Q):
+        x_s, P_s = xs.copy(), Ps.copy()
+        for k in range(len(xs) - 2, -1, -1):
+            P_pred = F @ Ps[k] @ F.T + (Q if with_q else 0)
+            G = Ps[k] @ F.T @ np.linalg.inv(P_pred)
+            x_s[k] = xs[k] + G @ ((x_s if recursive else xs)[k + 1] - F @ xs[k])
+            P_s[k] = Ps[k] + G @ ((P_pred - P_s[k + 1]) if flip else (P_s[k + 1] - P_pred)) @ G.T
+        return x_s, P_s
+    return rts_smoother
+
+
+@pytest.mark.parametrize("implementation, hint", [
+    (_rts_with(recursive=False), r"uses the \*filtered\* estimate of step k\+1"),
+    (_rts_with(with_q=False), r"predicted covariance lacks Q"),
+    (_rts_with(flip=True), r"covariance correction has the wrong sign"),
+], ids=["not recursive", "no Q", "covariance sign"])
+def test_wrong_rts_smoother_is_rejected_with_its_hint(implementation, hint):
+    with pytest.raises(AssertionError, match=hint):
+        checks.rts_smoother(implementation)
+
+
+def test_rts_smoother_calling_the_library_is_rejected():
+    from motionlab import kalman
+
+    with pytest.raises(AssertionError, match=r"calls motionlab.kalman.rts_smoother"):
+        checks.rts_smoother(lambda xs, Ps, F, Q: kalman.rts_smoother(xs, Ps, F, Q))

@@ -20,7 +20,7 @@ from ..kalman import NOTES_H as _H1
 from ._core import Case, close, compare_arrays, compare_tuple_of_arrays, run_check
 
 __all__ = ["predict_state", "update_state", "kf_predict", "kf_update", "kalman_filter", "constant_velocity_2d",
-           "nis_consistency", "mahalanobis_gate", "gated_tracker"]
+           "nis_consistency", "mahalanobis_gate", "gated_tracker", "rts_smoother"]
 
 _FORBIDDEN = ["cv2.KalmanFilter", "motionlab.kalman", "filterpy.kalman.KalmanFilter",
               "filterpy.kalman.predict", "filterpy.kalman.update"]
@@ -901,3 +901,60 @@ def gated_tracker(student):
                      stand_ins={"kf_predict": kalman.kf_predict, "kf_update": _kf_update_stand_in,
                                 "mahalanobis_gate": _gate_stand_in})
 
+
+
+# --------------------------------------------------------------------------- the RTS smoother
+
+def _reference_rts(xs, Ps, F, Q):
+    from motionlab import kalman
+
+    return kalman.rts_smoother(xs, Ps, F, Q)
+
+
+def _rts_variant(case, *, recursive=True, with_q=True, flip=False):
+    xs, Ps, F, Q = (np.asarray(a, float) for a in case.args)
+    x_s, P_s = xs.copy(), Ps.copy()
+    for k in range(len(xs) - 2, -1, -1):
+        P_pred = F @ Ps[k] @ F.T + (Q if with_q else 0)
+        G = Ps[k] @ F.T @ np.linalg.inv(P_pred)
+        ahead = x_s[k + 1] if recursive else xs[k + 1]
+        x_s[k] = xs[k] + G @ (ahead - F @ xs[k])
+        change = (P_pred - P_s[k + 1]) if flip else (P_s[k + 1] - P_pred)
+        P_s[k] = Ps[k] + G @ change @ G.T
+    return x_s, P_s
+
+
+def _hint_rts(actual, expected, case):
+    pair = _pair(actual)
+    if pair is None:
+        return None
+    if close(pair[0], _rts_variant(case, recursive=False)[0], atol=1e-7) and not close(pair[0], expected[0], atol=1e-7):
+        return ("your correction at step k uses the *filtered* estimate of step k+1. The smoother is a recursion "
+                "backwards: step k is corrected by the already *smoothed* step k+1, so the last measurements reach "
+                "the first steps.")
+    if close(pair[0], _rts_variant(case, with_q=False)[0], atol=1e-7) and not close(pair[0], expected[0], atol=1e-7):
+        return "your predicted covariance lacks Q: P̄ₖ₊₁ = F Pₖ Fᵀ + Q, as in the filter's prediction."
+    if close(pair[1], _rts_variant(case, flip=True)[1], atol=1e-7) and not close(pair[1], expected[1], atol=1e-7):
+        return ("your covariance correction has the wrong sign: Pˢₖ = Pₖ + G (Pˢₖ₊₁ - P̄ₖ₊₁) Gᵀ; the smoothed "
+                "covariance is smaller than the filtered one.")
+    return None
+
+
+def rts_smoother(student):
+    """Check ``rts_smoother(xs, Ps, F, Q) -> (xs_smooth, Ps_smooth)``."""
+    from motionlab import kalman
+
+    F, H, Q, R = kalman.constant_velocity_model(1, process_var=0.2, measurement_var=1.0)
+    run = kalman.batch_filter([1.0, 2.2, None, None, 5.1, 5.9, 7.2], F, H, Q, R, np.zeros(2), np.eye(2) * 10.0)
+    F2, H2, Q2, R2 = kalman.constant_velocity_model(2, dt=0.5, process_var=1.0, measurement_var=2.0)
+    rng = np.random.default_rng(56)
+    run2 = kalman.batch_filter(np.cumsum(rng.normal(1.0, 1.0, size=(9, 2)), axis=0), F2, H2, Q2, R2, np.zeros(4),
+                               np.eye(4) * 5.0)
+    cases = [
+        Case("the notes' model, seven steps, two without a measurement", (run.x, run.P, F, Q)),
+        Case("one step only (nothing to smooth)", (run.x[:1], run.P[:1], F, Q)),
+        Case("2-D constant velocity, dt = 0.5", (run2.x, run2.P, F2, Q2)),
+    ]
+    return run_check("rts_smoother", student, _reference_rts, cases,
+                     compare=compare_tuple_of_arrays(["xs_smooth", "Ps_smooth"], atol=1e-8), hints=[_hint_rts],
+                     forbidden=["motionlab.kalman.rts_smoother", "filterpy.kalman"])
