@@ -15,8 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..kalman import NOTES_F as _F1  # the notes' model, written once in the library
-from ..kalman import NOTES_H as _H1
+from ..kalman import NOTES_F, NOTES_H  # the notes' model, written once in the library
 from ._core import Case, close, compare_arrays, compare_tuple_of_arrays, run_check
 
 __all__ = ["predict_state", "update_state", "kf_predict", "kf_update", "kalman_filter", "constant_velocity_2d",
@@ -53,7 +52,7 @@ def _predict_args(case):
     args = [np.asarray(a, dtype=np.float64) for a in case.args]
     if len(args) == 3:  # predict_state(state, covariance, process_noise)
         x, P, Q = args
-        return x, P, _F1, Q
+        return x, P, NOTES_F, Q
     return tuple(args[:4])
 
 
@@ -227,15 +226,15 @@ def kf_predict(student):
     q4 = np.array([[dt**4 / 4, dt**3 / 2], [dt**3 / 2, dt**2]])
     cases = [
         Case("the notes' model (n = 2), correlated covariance",
-             (np.array([1.94, 0.75]), np.array([[0.4, 0.2], [0.2, 0.3]]), _F1.copy(), 0.1 * np.eye(2))),
-        Case("the notes' model (n = 2), first step", (np.zeros(2), np.eye(2), _F1.copy(), 0.1 * np.eye(2))),
+             (np.array([1.94, 0.75]), np.array([[0.4, 0.2], [0.2, 0.3]]), NOTES_F.copy(), 0.1 * np.eye(2))),
+        Case("the notes' model (n = 2), first step", (np.zeros(2), np.eye(2), NOTES_F.copy(), 0.1 * np.eye(2))),
         Case("a scalar state (n = 1)", (np.array([2.0]), np.array([[0.5]]), np.array([[0.9]]), np.array([[0.1]]))),
         Case("2-D constant velocity (n = 4), dt = 0.5", (rng.normal(size=4), _spd(rng, 4), F4, np.kron(q4, np.eye(2)))),
         Case("a random 3-state model", (rng.normal(size=3), _spd(rng, 3), rng.normal(size=(3, 3)), _spd(rng, 3, 0.2))),
         Case("zero process noise, non-symmetric F", (np.array([1.0, -2.0]), _spd(rng, 2), np.array([[0.5, 2.0], [0.0, 1.0]]),
                                                     np.zeros((2, 2)))),
         Case("the notes' model pushed by a known acceleration u = [0.2], B = [[0.5], [1]] (keywords B=, u=)",
-             (np.array([1.94, 0.75]), np.array([[0.4, 0.2], [0.2, 0.3]]), _F1.copy(), 0.1 * np.eye(2)),
+             (np.array([1.94, 0.75]), np.array([[0.4, 0.2], [0.2, 0.3]]), NOTES_F.copy(), 0.1 * np.eye(2)),
              {"B": np.array([[0.5], [1.0]]), "u": np.array([0.2])}),
         Case("2-D constant velocity with a 2-D acceleration input (B of shape (4, 2), positional)",
              (rng.normal(size=4), _spd(rng, 4), F4, np.kron(q4, np.eye(2)),
@@ -252,7 +251,7 @@ def _update_args(case):
     """(x, P, z, H, R) of an update case, whichever exercise it belongs to."""
     if len(case.args) == 4:  # update_state(state_predict, covariance_predict, measurement, measurement_noise)
         x, P, z, r = case.args
-        return (np.asarray(x, dtype=np.float64), np.asarray(P, dtype=np.float64), np.array([float(z)]), _H1,
+        return (np.asarray(x, dtype=np.float64), np.asarray(P, dtype=np.float64), np.array([float(z)]), NOTES_H,
                 np.array([[float(r)]]))
     return tuple(np.asarray(a, dtype=np.float64) for a in case.args)
 
@@ -437,7 +436,7 @@ def kf_update(student):
     H2 = np.hstack([np.eye(2), np.zeros((2, 2))])
     cases = [
         Case("the notes' first update in matrix form (n = 2, m = 1)",
-             (np.array([0.0, 0.0]), np.array([[2.1, 1.0], [1.0, 1.1]]), np.array([1.2]), _H1.copy(), np.array([[0.5]]))),
+             (np.array([0.0, 0.0]), np.array([[2.1, 1.0], [1.0, 1.1]]), np.array([1.2]), NOTES_H.copy(), np.array([[0.5]]))),
         Case("a scalar state (n = 1, m = 1)", (np.array([2.0]), np.array([[0.5]]), np.array([3.0]), np.array([[1.0]]),
                                                np.array([[0.25]]))),
         Case("2-D tracking: position measured (n = 4, m = 2)", (rng.normal(size=4), _spd(rng, 4), rng.normal(size=2) * 3,
@@ -445,7 +444,7 @@ def kf_update(student):
         Case("a random 3-state model, full H and correlated R", (rng.normal(size=3), _spd(rng, 3), rng.normal(size=2),
                                                                  rng.normal(size=(2, 3)), _spd(rng, 2, 0.5))),
         Case("very noisy measurement (R = 100 I)", (np.array([1.0, 1.0]), np.array([[1.0, 0.5], [0.5, 1.0]]),
-                                                    np.array([5.0]), _H1.copy(), np.array([[100.0]]))),
+                                                    np.array([5.0]), NOTES_H.copy(), np.array([[100.0]]))),
     ]
     return run_check("kf_update", student, _reference("kf_update"), cases,
                      compare=compare_tuple_of_arrays(["x", "P"], atol=_ATOL),
