@@ -7,7 +7,7 @@ import cv2
 import numpy as np
 import pytest
 
-from motionlab import checks
+from motionlab import checks, flow
 
 # --------------------------------------------------------------------------- correct implementations
 
@@ -87,7 +87,7 @@ def make_flow(gradients=good_gradients, region=good_region, solve=good_solve, *,
 @pytest.mark.parametrize("impl", [good_gradients, good_gradients_by_hand])
 def test_compute_gradients_accepts_correct(impl, capsys):
     assert checks.compute_gradients(impl) == 7
-    assert "compute_gradients: 7 cases passed" in capsys.readouterr().out
+    assert capsys.readouterr().out == "compute_gradients: 7 cases passed\n"
 
 
 def _sobel_unscaled(image):
@@ -171,7 +171,7 @@ def good_region_copy(image, x, y, window_size):
 @pytest.mark.parametrize("impl", [good_region, good_region_copy])
 def test_extract_local_region_accepts_correct(impl, capsys):
     assert checks.extract_local_region(impl) == 7
-    assert "7 cases passed" in capsys.readouterr().out
+    assert capsys.readouterr().out == "extract_local_region: 7 cases passed\n"
 
 
 @pytest.mark.parametrize("impl, hint", [
@@ -193,8 +193,8 @@ def test_extract_local_region_rejects_mistakes(impl, hint):
 
 @pytest.mark.parametrize("impl", [good_solve, good_solve_lstsq])
 def test_solve_linear_system_accepts_correct(impl, capsys):
-    assert checks.solve_linear_system(impl) == 8
-    assert "8 cases passed" in capsys.readouterr().out
+    assert checks.solve_linear_system(impl) == 9
+    assert capsys.readouterr().out == "solve_linear_system: 9 cases passed\n"
 
 
 def _pinv_no_guard(A, b, min_eigenvalue=1.0):
@@ -251,7 +251,7 @@ def test_solve_linear_system_rejects_mistakes(impl, hint):
 @pytest.mark.parametrize("impl", [make_flow(), make_flow(gradients=good_gradients_by_hand, solve=good_solve_lstsq)])
 def test_lucas_kanade_optical_flow_accepts_correct(impl, capsys):
     assert checks.lucas_kanade_optical_flow(impl) == 8
-    assert "8 cases passed" in capsys.readouterr().out
+    assert capsys.readouterr().out == "lucas_kanade_optical_flow: 8 cases passed\n"
 
 
 def _even_region(image, x, y, w):
@@ -338,3 +338,481 @@ def test_calling_the_reference_is_a_shortcut():
 def test_a_value_that_is_not_a_function_is_reported():
     with pytest.raises(AssertionError, match="expected a function"):
         checks.lucas_kanade_optical_flow(make_flow()(np.zeros((5, 5)), np.zeros((5, 5)), 3))
+
+
+# --------------------------------------------------------------------------- issue 14: hints that name the real mistake
+
+
+def _negated_gradients(image):
+    gx, gy = good_gradients(image)
+    return -gx, -gy
+
+
+def _uint8_differences_into_float(image):
+    """Float arrays, but the differences taken in uint8 (they wrap around)."""
+    Ix = np.zeros(image.shape)
+    Iy = np.zeros(image.shape)
+    Ix[:, 1:-1] = (image[:, 2:] - image[:, :-2]) / 2
+    Ix[:, 0] = image[:, 1] - image[:, 0]
+    Ix[:, -1] = image[:, -1] - image[:, -2]
+    Iy[1:-1] = (image[2:] - image[:-2]) / 2
+    Iy[0] = image[1] - image[0]
+    Iy[-1] = image[-1] - image[-2]
+    return Ix, Iy
+
+
+@pytest.mark.parametrize("impl, hint", [
+    (_negated_gradients, r"Ix has the wrong sign"),
+    (_uint8_arithmetic, r"integer arrays.*wraps around"),
+    (_uint8_differences_into_float, r"wrapped around.*5 - 10 is 251"),
+])
+def test_compute_gradients_names_sign_and_wraparound(impl, hint):
+    with pytest.raises(AssertionError, match=hint) as failure:
+        checks.compute_gradients(impl)
+    assert "wrong scale" not in str(failure.value)
+
+
+def _padded_region(image, x, y, window_size):
+    h = window_size // 2
+    return np.pad(image, h, mode="edge")[y:y + window_size, x:x + window_size]
+
+
+def test_extract_local_region_names_an_always_full_window():
+    with pytest.raises(AssertionError, match=r"always full size") as failure:
+        checks.extract_local_region(_padded_region)
+    assert "negative start" not in str(failure.value)
+
+
+def _guard_inclusive(A, b, min_eigenvalue=1.0):
+    n = len(b)
+    AtA = A.T.astype(float) @ A / n
+    if np.linalg.eigvalsh(AtA)[0] <= min_eigenvalue:
+        return np.array([np.nan, np.nan])
+    return np.linalg.solve(AtA, A.T.astype(float) @ b / n)
+
+
+def test_solve_linear_system_accepts_an_eigenvalue_equal_to_the_threshold():
+    with pytest.raises(AssertionError, match=r"equals min_eigenvalue = 2 exactly.*strictly below.*\(<\)"):
+        checks.solve_linear_system(_guard_inclusive)
+
+
+def _flow_one_row_early(I1, I2, window_size):
+    U, V = make_flow()(I1, I2, window_size)
+    h = window_size // 2
+    U[-h - 1], V[-h - 1] = np.nan, np.nan
+    return U, V
+
+
+def _flow_of(frame):
+    def gradients_of_the_wrong_frame(I1, I2, window_size):
+        I1f, I2f = I1.astype(np.float64), I2.astype(np.float64)
+        image = I2f if frame == "second" else (I1f + I2f) / 2
+        Ix, Iy = good_gradients(image)
+        return make_flow(gradients=lambda _: (Ix, Iy))(I1, I2, window_size)
+
+    return gradients_of_the_wrong_frame
+
+
+@pytest.mark.parametrize("impl, hint", [
+    (_flow_one_row_early, r"stops one pixel early: the last row"),
+    (_flow_of("second"), r"gradients are those of I2"),
+    (_flow_of("mean"), r"mean frame"),
+])
+def test_lucas_kanade_optical_flow_names_loop_range_and_gradient_frame(impl, hint):
+    with pytest.raises(AssertionError, match=hint):
+        checks.lucas_kanade_optical_flow(impl)
+
+
+# A student's notebook: an earlier exercise is wrong (the gradients come back as (Iy, Ix)), and the loop
+# built on it calls it by name. The check lets the course's compute_gradients stand in, so the loop passes.
+_NOTEBOOK = {"np": np}
+_NOTEBOOK_SOURCE = (
+    "def compute_gradients(image):\n"
+    "    gx, gy = np.gradient(np.asarray(image, dtype=float), axis=1), np.gradient(np.asarray(image, dtype=float), axis=0)\n"
+    "    return gy, gx\n"
+    "def extract_local_region(image, x, y, window_size):\n"
+    "    raise NotImplementedError()\n"
+    "def lucas_kanade_optical_flow(I1, I2, window_size):\n"
+    "    I1, I2 = I1.astype(float), I2.astype(float)\n"
+    "    Ix, Iy = compute_gradients(I1)\n"
+    "    It = I2 - I1\n"
+    "    U, V = np.full(I1.shape, np.nan), np.full(I1.shape, np.nan)\n"
+    "    h = window_size // 2\n"
+    "    for y in range(h, I1.shape[0] - h):\n"
+    "        for x in range(h, I1.shape[1] - h):\n"
+    "            A = np.column_stack([extract_local_region(D, x, y, window_size).ravel() for D in (Ix, Iy)])\n"
+    "            b = -extract_local_region(It, x, y, window_size).ravel()\n"
+    "            U[y, x], V[y, x] = solve_linear_system(A, b)\n"
+    "    return U, V\n")
+exec(_NOTEBOOK_SOURCE, _NOTEBOOK)
+
+
+def test_lucas_kanade_optical_flow_is_checked_with_the_course_pieces(capsys):
+    # Neither the wrong compute_gradients nor the unfinished extract_local_region (nor the missing
+    # solve_linear_system) is blamed on the loop: the course's stand in for them.
+    assert checks.lucas_kanade_optical_flow(_NOTEBOOK["lucas_kanade_optical_flow"]) == 8
+    assert capsys.readouterr().out == "lucas_kanade_optical_flow: 8 cases passed\n"
+
+
+def test_lucas_kanade_optical_flow_blames_its_own_swap_on_itself():
+    namespace = {"np": np}
+    source = _NOTEBOOK_SOURCE.replace("    return U, V\n", "    return V, U\n")
+    exec(source, namespace)
+    with pytest.raises(AssertionError, match=r"U and V come back in the wrong order.*mistake is in this function"):
+        checks.lucas_kanade_optical_flow(namespace["lucas_kanade_optical_flow"])
+
+
+# --------------------------------------------------------------------------- lucas_kanade_vectorized
+
+
+def dense_uniform_filter(I1, I2, window_size, min_eigenvalue=1.0):
+    from scipy import ndimage
+
+    Ix, Iy = good_gradients(I1.astype(float))
+    It = I2.astype(float) - I1.astype(float)
+    a, b, c, p, q = (ndimage.uniform_filter(P, window_size) for P in (Ix * Ix, Ix * Iy, Iy * Iy, Ix * It, Iy * It))
+    det = a * c - b * b
+    smaller = (a + c) / 2 - np.sqrt(((a - c) / 2) ** 2 + b ** 2)
+    h = window_size // 2
+    ok = np.zeros(I1.shape, bool)
+    ok[h:I1.shape[0] - h, h:I1.shape[1] - h] = True
+    ok &= smaller >= min_eigenvalue
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(ok, (-c * p + b * q) / det, np.nan), np.where(ok, (-a * q + b * p) / det, np.nan)
+
+
+def dense_cv2_box_and_eigvalsh(I1, I2, window_size, min_eigenvalue=1.0):
+    """Box sums by cv2, the eigenvalue by np.linalg.eigvalsh on stacked 2x2 matrices, a solve per pixel."""
+    I1, I2 = I1.astype(np.float64), I2.astype(np.float64)
+    Ix, Iy = good_gradients_by_hand(I1)
+    It = I2 - I1
+    n = window_size * window_size
+    box = [cv2.boxFilter(P, -1, (window_size, window_size), normalize=False) / n
+           for P in (Ix * Ix, Ix * Iy, Iy * Iy, Ix * It, Iy * It)]
+    M = np.stack([np.stack([box[0], box[1]], -1), np.stack([box[1], box[2]], -1)], -2)
+    rhs = -np.stack([box[3], box[4]], -1)
+    h = window_size // 2
+    U, V = np.full(I1.shape, np.nan), np.full(I1.shape, np.nan)
+    inner = (slice(h, I1.shape[0] - h), slice(h, I1.shape[1] - h))
+    ok = np.linalg.eigvalsh(M[inner])[..., 0] >= min_eigenvalue
+    d = np.linalg.solve(np.where(ok[..., None, None], M[inner], np.eye(2)), rhs[inner][..., None])[..., 0]
+    U[inner] = np.where(ok, d[..., 0], np.nan)
+    V[inner] = np.where(ok, d[..., 1], np.nan)
+    return U, V
+
+
+@pytest.mark.parametrize("impl", [dense_uniform_filter, dense_cv2_box_and_eigvalsh])
+def test_lucas_kanade_vectorized_accepts_correct(impl, capsys):
+    assert checks.lucas_kanade_vectorized(impl) == 7
+    assert capsys.readouterr().out == "lucas_kanade_vectorized: 7 cases passed\n"
+
+
+def _dense_mistake(**mistake):
+    from motionlab.checks.lucas_kanade import _dense_variant
+
+    return lambda I1, I2, w, min_eigenvalue=1.0: _dense_variant(I1, I2, w, min_eigenvalue, **mistake)
+
+
+def _dense_u_numerator(I1, I2, w, min_eigenvalue=1.0):
+    U, V = dense_uniform_filter(I1, I2, w, min_eigenvalue)
+    U2, _ = dense_uniform_filter(I1, I2 * 1.0 + 0.0, w, min_eigenvalue)
+    return U + 0.1 * np.abs(V), V
+
+
+def _dense_uint8(I1, I2, w, min_eigenvalue=1.0):
+    Ix, Iy = good_gradients(I1)
+    return dense_uniform_filter(I1.astype(float), (I1 + (I2 - I1)).astype(float) if I1.dtype != np.uint8
+                                else (I2 - I1).astype(float) + I1.astype(float), w, min_eigenvalue)
+
+
+@pytest.mark.parametrize("impl, hint", [
+    (_dense_mistake(sums=True), r"tests window sums"),
+    (_dense_mistake(product_of_means=True), r"mean\(Ix\) \* mean\(It\)"),
+    (_dense_mistake(border=False), r"within window_size // 2 of the border"),
+    (_dense_mistake(guard="determinant"), r"tests the determinant"),
+    (_dense_mistake(sign=-1.0), r"opposite sign"),
+    (_dense_mistake(gradient_of="mean"), r"mean frame"),
+    (_dense_u_numerator, r"V is right and U is not.*Cramer"),
+    (lambda I1, I2, w, min_eigenvalue=1.0: dense_uniform_filter(I1, I2, w, min_eigenvalue)[::-1], r"wrong order"),
+    (_dense_uint8, r"uint8"),
+    (lambda I1, I2, w, min_eigenvalue=1.0: make_flow(solve=flow.solve_linear_system)(I1, I2, w),
+     r"calls motionlab.flow.lucas_kanade.solve_linear_system"),
+])
+def test_lucas_kanade_vectorized_rejects_mistakes(impl, hint):
+    with pytest.raises(AssertionError, match=hint):
+        checks.lucas_kanade_vectorized(impl)
+
+
+# --------------------------------------------------------------------------- endpoint_error, angular_error
+
+
+def _use(U, V, truth, valid):
+    use = np.isfinite(U) & np.isfinite(V) & np.all(np.isfinite(truth), axis=-1)
+    return use if valid is None else use & valid
+
+
+def epe_hypot(U, V, truth, valid=None):
+    use = _use(U, V, truth, valid)
+    return float(np.mean(np.hypot(U[use] - truth[..., 0][use], V[use] - truth[..., 1][use])))
+
+
+def epe_nanmean(U, V, truth, valid=None):
+    distance = np.sqrt((U - truth[..., 0]) ** 2 + (V - truth[..., 1]) ** 2)
+    if valid is not None:
+        distance = np.where(valid, distance, np.nan)
+    return np.nanmean(distance)
+
+
+def aae_arccos(U, V, truth, valid=None):
+    use = _use(U, V, truth, valid)
+    u, v, g = U[use], V[use], truth[use]
+    cos = (u * g[:, 0] + v * g[:, 1] + 1) / (np.sqrt(u * u + v * v + 1) * np.sqrt((g ** 2).sum(1) + 1))
+    return float(np.degrees(np.arccos(np.clip(cos, -1, 1))).mean())
+
+
+def aae_vectors(U, V, truth, valid=None):
+    e = np.stack([U, V, np.ones_like(U)], -1)
+    t = np.concatenate([truth, np.ones(truth.shape[:2] + (1,))], -1)
+    use = _use(U, V, truth, valid)
+    e, t = e[use], t[use]
+    cos = np.einsum("ij,ij->i", e / np.linalg.norm(e, axis=1, keepdims=True), t / np.linalg.norm(t, axis=1, keepdims=True))
+    return np.rad2deg(np.arccos(np.minimum(cos, 1.0))).mean()
+
+
+@pytest.mark.parametrize("impl", [epe_hypot, epe_nanmean])
+def test_endpoint_error_accepts_correct(impl, capsys):
+    assert checks.endpoint_error(impl) == 7
+    assert capsys.readouterr().out == "endpoint_error: 7 cases passed\n"
+
+
+@pytest.mark.parametrize("impl", [aae_arccos, aae_vectors])
+def test_angular_error_accepts_correct(impl, capsys):
+    assert checks.angular_error(impl) == 7
+    assert capsys.readouterr().out == "angular_error: 7 cases passed\n"
+
+
+@pytest.mark.parametrize("impl, hint", [
+    (lambda U, V, t, valid=None: np.mean(np.hypot(U - t[..., 0], V - t[..., 1])), r"one NaN.*whole mean NaN"),
+    (lambda U, V, t, valid=None: np.nanmean((U - t[..., 0]) ** 2 + (V - t[..., 1]) ** 2), r"averaged the squared"),
+    (lambda U, V, t, valid=None: np.sqrt(np.nanmean((U - t[..., 0]) ** 2 + (V - t[..., 1]) ** 2)), r"RMS"),
+    (lambda U, V, t, valid=None: np.nanmean(np.abs(U - t[..., 0]) + np.abs(V - t[..., 1])), r"\|du\| \+ \|dv\|"),
+    (lambda U, V, t, valid=None: np.hypot(np.nanmean(U - t[..., 0]), np.nanmean(V - t[..., 1])), r"averaged du and dv"),
+    (lambda U, V, t, valid=None: epe_hypot(U, V, t), r"ignored valid"),
+    (lambda U, V, t, valid=None: flow.endpoint_error(U, V, t, valid), r"calls motionlab.flow.metrics"),
+])
+def test_endpoint_error_rejects_mistakes(impl, hint):
+    with pytest.raises(AssertionError, match=hint):
+        checks.endpoint_error(impl)
+
+
+def _aae_2d(U, V, truth, valid=None):
+    use = _use(U, V, truth, valid)
+    u, v, g = U[use], V[use], truth[use]
+    cos = (u * g[:, 0] + v * g[:, 1]) / (np.hypot(u, v) * np.hypot(g[:, 0], g[:, 1]))
+    return float(np.degrees(np.arccos(np.clip(cos, -1, 1))).mean())
+
+
+def _aae_unclipped(U, V, truth, valid=None):
+    use = _use(U, V, truth, valid)
+    u, v, g = U[use], V[use], truth[use]
+    cos = (u * g[:, 0] + v * g[:, 1] + 1) / (np.sqrt(u * u + v * v + 1) * np.sqrt((g ** 2).sum(1) + 1))
+    return float(np.degrees(np.arccos(cos)).mean())
+
+
+@pytest.mark.parametrize("impl, hint", [
+    (_aae_2d, r"2-D vectors.*\(u, v, 1\)"),
+    (lambda U, V, t, valid=None: np.radians(aae_arccos(U, V, t, valid)), r"radians"),
+    (lambda U, V, t, valid=None: aae_arccos(U, V, t), r"ignored valid"),
+    (_aae_unclipped, r"Clip the cosine"),
+    (lambda U, V, t, valid=None: flow.angular_error(U, V, t, valid), r"calls motionlab.flow.metrics"),
+])
+def test_angular_error_rejects_mistakes(impl, hint):
+    with pytest.raises(AssertionError, match=hint):
+        checks.angular_error(impl)
+
+
+def test_angular_error_names_the_mean_of_cosines():
+    def mean_cosine(U, V, truth, valid=None):
+        use = _use(U, V, truth, valid)
+        u, v, g = U[use], V[use], truth[use]
+        cos = (u * g[:, 0] + v * g[:, 1] + 1) / (np.sqrt(u * u + v * v + 1) * np.sqrt((g ** 2).sum(1) + 1))
+        return float(np.degrees(np.arccos(np.clip(cos.mean(), -1, 1))))
+
+    with pytest.raises(AssertionError, match=r"arccos of the mean cosine"):
+        checks.angular_error(mean_cosine)
+
+
+# --------------------------------------------------------------------------- warp
+
+
+def warp_by_hand(image, U, V):
+    image = np.asarray(image, dtype=np.float64)
+    H, W = image.shape
+    rows, cols = np.indices(image.shape, dtype=np.float64)
+    x, y = cols + U, rows + V
+    outside = (x < 0) | (x > W - 1) | (y < 0) | (y > H - 1)
+    x, y = np.clip(x, 0, W - 1), np.clip(y, 0, H - 1)
+    x0 = np.minimum(np.floor(x).astype(int), W - 2)
+    y0 = np.minimum(np.floor(y).astype(int), H - 2)
+    fx, fy = x - x0, y - y0
+    out = ((1 - fy) * ((1 - fx) * image[y0, x0] + fx * image[y0, x0 + 1])
+           + fy * ((1 - fx) * image[y0 + 1, x0] + fx * image[y0 + 1, x0 + 1]))
+    out[outside] = np.nan
+    return out
+
+
+def warp_pixel_loop(image, U, V):
+    image = np.asarray(image, dtype=np.float64)
+    H, W = image.shape
+    out = np.full(image.shape, np.nan)
+    for r in range(H):
+        for c in range(W):
+            x, y = c + U[r, c], r + V[r, c]
+            if not (0 <= x <= W - 1 and 0 <= y <= H - 1):
+                continue
+            x0, y0 = min(int(x), W - 2), min(int(y), H - 2)
+            fx, fy = x - x0, y - y0
+            out[r, c] = (image[y0, x0] * (1 - fx) * (1 - fy) + image[y0, x0 + 1] * fx * (1 - fy)
+                         + image[y0 + 1, x0] * (1 - fx) * fy + image[y0 + 1, x0 + 1] * fx * fy)
+    return out
+
+
+@pytest.mark.parametrize("impl", [warp_by_hand, warp_pixel_loop])
+def test_warp_accepts_correct(impl, capsys):
+    assert checks.warp(impl) == 7
+    assert capsys.readouterr().out == "warp: 7 cases passed\n"
+
+
+def test_warp_reference_is_the_interpolation_of_scipy_and_opencv():
+    """The check's reference against independent truth: cv2.remap (bilinear) inside the image."""
+    from motionlab.checks.lucas_kanade import _reference_warp
+
+    rng = np.random.default_rng(0)
+    image = rng.uniform(0, 255, (20, 30))
+    U, V = rng.uniform(-3, 3, (20, 30)), rng.uniform(-3, 3, (20, 30))
+    ys, xs = np.indices(image.shape, dtype=np.float32)
+    theirs = cv2.remap(image.astype(np.float32), xs + U.astype(np.float32), ys + V.astype(np.float32),
+                       cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    ours = _reference_warp(image, U, V)
+    inside = np.isfinite(ours)
+    assert 0.3 < inside.mean() < 1.0
+    assert np.allclose(ours[inside], theirs[inside], atol=0.05)  # cv2.remap's weights are 5-bit fixed point
+    outside = (xs + U < 0) | (xs + U > 29) | (ys + V < 0) | (ys + V > 19)
+    assert np.array_equal(~inside, outside)
+
+
+def _warp_nearest(image, U, V):
+    ys, xs = np.indices(image.shape)
+    out = warp_by_hand(image, np.rint(xs + U) - xs, np.rint(ys + V) - ys)
+    out[np.isnan(warp_by_hand(image, U, V))] = np.nan
+    return out
+
+
+def _warp_clamped(image, U, V):
+    H, W = image.shape
+    ys, xs = np.indices(image.shape)
+    return warp_by_hand(image, np.clip(xs + U, 0, W - 1) - xs, np.clip(ys + V, 0, H - 1) - ys)
+
+
+def _warp_last_column_outside(image, U, V):
+    out = warp_by_hand(image, U, V)
+    W = image.shape[1]
+    out[(np.indices(image.shape)[1] + U) >= W - 1] = np.nan
+    return out
+
+
+@pytest.mark.parametrize("impl, hint", [
+    (lambda image, U, V: warp_by_hand(image, -U, -V), r"forward warp"),
+    (lambda image, U, V: warp_by_hand(image, V, U), r"U and V are swapped"),
+    (_warp_nearest, r"nearest pixel"),
+    (_warp_clamped, r"must be NaN"),
+    (_warp_last_column_outside, r"exactly on the last column it is inside"),
+    (lambda image, U, V: cv2.remap(image.astype(np.float32), *np.indices(image.shape, dtype=np.float32)[::-1],
+                                   cv2.INTER_LINEAR), r"calls cv2.remap"),
+])
+def test_warp_rejects_mistakes(impl, hint):
+    with pytest.raises(AssertionError, match=hint):
+        checks.warp(impl)
+
+
+# --------------------------------------------------------------------------- coarse_to_fine_lucas_kanade
+
+_C2F = {"np": np, "flow": flow}
+exec(
+    "def warp(image, U, V):\n"
+    "    raise NotImplementedError()\n"  # unfinished: the check's stand-in is used
+    "def lucas_kanade_vectorized(I1, I2, window_size, min_eigenvalue=1.0):\n"
+    "    return -np.ones(I1.shape), np.ones(I1.shape)\n"  # wrong: the check's stand-in is used
+    "def upsample(F, shape, factor):\n"
+    "    return factor * F.repeat(2, 0).repeat(2, 1)[:shape[0], :shape[1]]\n"
+    "def make(factor=2.0, sign=1.0, fill=True, keep_guess=True, final_nan=True, one_level=False):\n"
+    "    def coarse_to_fine_lucas_kanade(I1, I2, window_size, levels, iterations=3):\n"
+    "        if one_level:\n"
+    "            levels = 0\n"
+    "        p1, p2 = flow.gaussian_pyramid(I1, levels), flow.gaussian_pyramid(I2, levels)\n"
+    "        U = np.zeros(p1[-1].shape)\n"
+    "        V = np.zeros(p1[-1].shape)\n"
+    "        for level in reversed(range(levels + 1)):\n"
+    "            J1, J2 = p1[level], p2[level]\n"
+    "            if level != levels:\n"
+    "                U, V = upsample(U, J1.shape, factor), upsample(V, J1.shape, factor)\n"
+    "            for _ in range(iterations):\n"
+    "                warped = warp(J2, U, V)\n"
+    "                if fill:\n"
+    "                    warped[np.isnan(warped)] = J1[np.isnan(warped)]\n"
+    "                dU, dV = lucas_kanade_vectorized(J1, warped, window_size)\n"
+    "                ok = ~np.isnan(dU)\n"
+    "                if keep_guess:\n"
+    "                    U[ok] += sign * dU[ok]\n"
+    "                    V[ok] += sign * dV[ok]\n"
+    "                else:\n"
+    "                    U, V = U + sign * dU, V + sign * dV\n"
+    "        if final_nan:\n"
+    "            U[~ok], V[~ok] = np.nan, np.nan\n"
+    "        return U, V\n"
+    "    return coarse_to_fine_lucas_kanade\n", _C2F)
+
+
+def coarse_to_fine_bilinear_free(I1, I2, window_size, levels, iterations=3):
+    """Another correct loop: a Kronecker product to upsample, np.nan_to_num for the updates."""
+    from motionlab.checks.lucas_kanade import _reference_dense, _reference_warp
+
+    p1, p2 = flow.gaussian_pyramid(I1, levels), flow.gaussian_pyramid(I2, levels)
+    U = V = np.zeros(p1[levels].shape)
+    for level in range(levels, -1, -1):
+        J1, J2 = p1[level], p2[level]
+        if U.shape != J1.shape:
+            H, W = J1.shape
+            U, V = (2 * np.kron(F, np.ones((2, 2)))[:H, :W] for F in (U, V))
+        for _ in range(iterations):
+            warped = _reference_warp(J2, U, V)
+            dU, dV = _reference_dense(J1, np.where(np.isfinite(warped), warped, J1), window_size)
+            U, V, last = U + np.nan_to_num(dU), V + np.nan_to_num(dV), np.isfinite(dU)
+    return np.where(last, U, np.nan), np.where(last, V, np.nan)
+
+
+@pytest.mark.parametrize("impl", [_C2F["make"](), coarse_to_fine_bilinear_free])
+def test_coarse_to_fine_accepts_correct(impl, capsys):
+    assert checks.coarse_to_fine_lucas_kanade(impl) == 4
+    assert capsys.readouterr().out == "coarse_to_fine_lucas_kanade: 4 cases passed\n"
+
+
+@pytest.mark.parametrize("mistake, hint", [
+    (dict(factor=1.0), r"without doubling it"),
+    (dict(one_level=True), r"single level"),
+    (dict(sign=-1.0), r"subtracted the increment"),
+    (dict(fill=False), r"given a frame with NaN.*Replace them"),
+    (dict(keep_guess=False), r"added every increment, NaN ones too.*keep the guess"),
+    (dict(final_nan=False), r"must be NaN"),
+])
+def test_coarse_to_fine_rejects_mistakes(mistake, hint):
+    with pytest.raises(AssertionError, match=hint):
+        checks.coarse_to_fine_lucas_kanade(_C2F["make"](**mistake))
+
+
+def test_coarse_to_fine_forbids_the_library_pyramid_driver():
+    def shortcut(I1, I2, window_size, levels, iterations=3):
+        return flow.iterative_lucas_kanade(I1, I2, window_size, levels=levels, iterations=iterations)
+
+    with pytest.raises(AssertionError, match=r"calls motionlab.flow.lucas_kanade.iterative_lucas_kanade"):
+        checks.coarse_to_fine_lucas_kanade(shortcut)

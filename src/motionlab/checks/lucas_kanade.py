@@ -1,24 +1,34 @@
-"""Checks for unit 3, Lucas-Kanade: the four functions of the notes' pseudocode.
+"""Checks for unit 3, Lucas-Kanade: the notes' pseudocode, then the vectorized, warped and pyramidal flow.
 
-Each check compares the student's function with the reference in
-:mod:`motionlab.flow.lucas_kanade` and recognises the typical mistakes: the notes'
-even, off-centre window and its x-for-row slice, (U, V) or (x, y) swapped, the sign of
-``b``, no guard for a singular AᵀA, gradients of the wrong scale, uint8 arithmetic, the
-image border; and calls to the library functions the exercise replaces.
+Each check compares the student's function with the reference and recognises the typical
+mistakes: the notes' even, off-centre window and its x-for-row slice, (U, V) or (x, y) swapped,
+the sign of ``b``, no guard for a singular AᵀA, gradients of the wrong scale or sign, uint8
+arithmetic, the image border; window sums for window means, a product of means for the mean of a
+product; a forward warp for a backward one; a flow not doubled between pyramid levels; the angular
+error without its third component; and calls to the library functions an exercise replaces.
+
+A function built on earlier exercises is checked with the course's references standing in for
+them (``stand_ins``), so a mistake in an earlier exercise is reported once, by its own check.
+Two references are not public functions of the library and are written here from public ones:
+one coarse-to-fine Lucas-Kanade with nearest-neighbour upsampling (:func:`_coarse_to_fine`), and
+the vectorized flow of a pair whose second frame may hold the warp's NaN (:func:`_reference_dense`).
 """
 
 from __future__ import annotations
 
+import functools
 import importlib
 
 import numpy as np
 
-from ._core import Case, close, compare_arrays, compare_tuple_of_arrays, hint_swapped_pair, run_check
+from ._core import (Case, _with_stand_ins, close, compare_arrays, compare_tuple_of_arrays, hint_swapped_pair,
+                    run_check)
 
-__all__ = ["compute_gradients", "extract_local_region", "solve_linear_system", "lucas_kanade_optical_flow"]
+__all__ = ["compute_gradients", "extract_local_region", "solve_linear_system", "lucas_kanade_optical_flow",
+           "lucas_kanade_vectorized", "endpoint_error", "angular_error", "warp", "coarse_to_fine_lucas_kanade"]
 
-# The optical-flow functions a from-scratch exercise must not call, and the references themselves.
-FORBIDDEN = [
+# The optical-flow functions a from-scratch exercise must not call.
+OPTICAL_FLOW_LIBRARIES = [
     "cv2.calcOpticalFlowPyrLK",
     "cv2.calcOpticalFlowFarneback",
     "cv2.optflow",
@@ -26,18 +36,38 @@ FORBIDDEN = [
     "skimage.registration.optical_flow_ilk",
     "skimage.registration.optical_flow_tvl1",
     "skimage.registration.phase_cross_correlation",
+    "motionlab.flow.lucas_kanade.lucas_kanade",
+    "motionlab.flow.lucas_kanade.iterative_lucas_kanade",
+    "motionlab.flow.lucas_kanade.pyramidal_lucas_kanade",
+]
+# ... and the references of the pseudocode's exercises (a later check lets them stand in).
+PSEUDOCODE_REFERENCES = [
     "motionlab.flow.lucas_kanade.compute_gradients",
     "motionlab.flow.lucas_kanade.extract_local_region",
     "motionlab.flow.lucas_kanade.solve_linear_system",
     "motionlab.flow.lucas_kanade.lucas_kanade_optical_flow",
-    "motionlab.flow.lucas_kanade.lucas_kanade",
-    "motionlab.flow.lucas_kanade.iterative_lucas_kanade",
-    "motionlab.flow.lucas_kanade.pyramidal_lucas_kanade",
+]
+FORBIDDEN = OPTICAL_FLOW_LIBRARIES + PSEUDOCODE_REFERENCES
+# What a hand-written warp replaces.
+INTERPOLATORS = [
+    "scipy.ndimage.map_coordinates",
+    "scipy.ndimage.shift",
+    "scipy.ndimage.geometric_transform",
+    "scipy.interpolate",
+    "cv2.remap",
+    "cv2.warpAffine",
+    "skimage.transform.warp",
+    "motionlab.flow.warp",
+    "motionlab.flow.lucas_kanade.warp_image",
 ]
 
 
 def _ref():
     return importlib.import_module("motionlab.flow.lucas_kanade")
+
+
+def _flow():
+    return importlib.import_module("motionlab.flow")
 
 
 class _Raised:
@@ -50,12 +80,16 @@ class _Raised:
         return f"raised {type(self.error).__name__}: {self.error}"
 
 
-def _catching(func):
+def _catching(func, stand_ins=None):
     """Call ``func`` and turn an ordinary exception into a :class:`_Raised` value (for hints).
 
-    NotImplementedError and the machinery's own signals (BaseException) pass through.
+    NotImplementedError and the machinery's own signals (BaseException) pass through. The
+    stand-ins are bound here, on the student's own function (the wrapper has no globals of theirs).
     """
+    if stand_ins:
+        func = _with_stand_ins(func, stand_ins)
 
+    @functools.wraps(func)
     def call(*args, **kwargs):
         try:
             return func(*args, **kwargs)
@@ -134,6 +168,10 @@ def _hint_gradient_scale(actual, expected, case):
         if not mask.any():
             continue
         ratio = float(np.median(a[inner][mask] / e[inner][mask]))
+        if abs(ratio + 1) < 1e-3 and np.allclose(a[inner], -e[inner], atol=1e-6):
+            return (f"{name} has the wrong sign: it is the expected gradient negated. The derivative along x "
+                    "is the value on the right minus the value on the left, (I[x+1] - I[x-1]) / 2; a flow "
+                    "computed with it would point the opposite way.")
         if abs(ratio - 1) > 1e-3 and np.allclose(a[inner], ratio * e[inner], atol=1e-6):
             extra = " You forgot the 1/2 of the central difference." if abs(ratio - 2) < 1e-3 else ""
             return (f"{name} is the expected gradient times {ratio:.4g}: the gradient has the wrong scale. "
@@ -173,10 +211,15 @@ def _hint_forward_difference(actual, expected, case):
 
 def _hint_uint8(actual, expected, case):
     image = case.args[0]
-    if isinstance(image, np.ndarray) and image.dtype == np.uint8 and isinstance(actual, (tuple, list)):
-        if any(isinstance(a, np.ndarray) and a.dtype.kind in "ui" for a in actual) or not _pairclose(actual, expected):
-            return ("with uint8 images, I[x+1] - I[x-1] wraps around (5 - 10 = 251): convert to float64 first "
-                    "(image.astype(np.float64)).")
+    if not (isinstance(image, np.ndarray) and image.dtype == np.uint8 and isinstance(actual, (tuple, list))):
+        return None
+    if any(isinstance(a, np.ndarray) and a.dtype.kind in "ui" for a in actual):
+        return ("your gradients are integer arrays: on a uint8 image, uint8 arithmetic wraps around "
+                "(5 - 10 = 251) and an integer array truncates the halves. Convert the image to float64 "
+                "before you subtract.")
+    if not _pairclose(actual, expected):  # the float cases came first and passed: it is the dtype
+        return ("the differences wrapped around: on a uint8 image, uint8 arithmetic is modulo 256, so "
+                "5 - 10 is 251, not -5. Convert the image to float64 before you subtract.")
     return None
 
 
@@ -245,6 +288,10 @@ def _hint_region(actual, expected, case):
                 "write image[y - h : y + h + 1, x - h : x + h + 1].")
     if close(actual, _region(image, y, y + w, x, x + w)) or close(actual, _region(image, y - w, y, x - w, x)):
         return "the window is off-centre: it must run from y - h to y + h (h = window_size // 2), around the pixel."
+    if actual.shape == (w, w) and expected.shape != (w, w):
+        return ("your window is always full size, so near the border it holds pixels that are not in the image "
+                "(padding, or wrapped-around ones). The window is clipped at the border instead: it holds only "
+                "the image's own pixels, and is smaller there; the caller decides what a partial window is worth.")
     if actual.size == 0 or (actual.shape != expected.shape and (y - h < 0 or x - h < 0)):
         return ("at the border y - h (or x - h) is negative, and NumPy counts a negative start from the end of "
                 "the array. Clip it: image[max(0, y - h) : y + h + 1, max(0, x - h) : x + h + 1].")
@@ -298,6 +345,19 @@ def _hint_no_guard(actual, expected, case):
             "a pseudo-inverse would silently return 0 or the normal flow.")
 
 
+def _hint_threshold_inclusive(actual, expected, case):
+    if not (isinstance(actual, np.ndarray) and actual.shape == (2,) and np.all(np.isnan(actual))
+            and np.all(np.isfinite(expected))):
+        return None
+    A = np.asarray(case.args[0], dtype=np.float64)
+    threshold = case.kwargs.get("min_eigenvalue", _ref().DEFAULT_MIN_EIGENVALUE)
+    if np.linalg.eigvalsh(A.T @ A / len(A))[0] == threshold:
+        return (f"here the smaller eigenvalue of AᵀA / n equals min_eigenvalue = {threshold:g} exactly, and that "
+                "system is accepted: the estimate is NaN only when the eigenvalue is strictly below the "
+                "threshold (<), not when it is equal (<=).")
+    return None
+
+
 def _hint_solution_sign(actual, expected, case):
     if isinstance(actual, np.ndarray) and close(-actual, expected) and not close(actual, expected):
         return "your solution has the opposite sign: solve AᵀA d = Aᵀb with b as given (b already holds -It)."
@@ -328,18 +388,28 @@ def solve_linear_system(student):
         Case("correlated gradients, 7x7 window", (A_corr, A_corr @ np.array([-0.2, 0.6]) + rng.normal(0, 1, 49))),
         Case("the same with min_eigenvalue=100 (now unreliable)", (A_corr, A_corr @ np.array([-0.2, 0.6])), {"min_eigenvalue": 100.0}),
         Case("integer A and b", (np.array([[2, 0], [0, 3], [1, 1], [4, -2]]), np.array([1, -3, 2, 5])), {"min_eigenvalue": 0.5}),
+        # AᵀA / n = diag(2, 5) exactly: the smaller eigenvalue equals the threshold, which is accepted
+        Case("smaller eigenvalue of AᵀA / n exactly equal to min_eigenvalue = 2 (accepted)",
+             (np.array([[2.0, 0.0], [0.0, 2.0], [2.0, 0.0], [0.0, 4.0]]), np.array([1.0, -2.0, 3.0, 2.0])),
+             {"min_eigenvalue": 2.0}),
     ]
     return run_check("solve_linear_system", _catching(student) if callable(student) else student,
                      _ref().solve_linear_system, cases,
                      compare=_allowing_raised(compare_arrays(atol=1e-9, rtol=1e-9)),
-                     hints=[_hint_linalg_error, _hint_no_guard, _hint_solution_sign, _hint_solution_swapped],
+                     hints=[_hint_linalg_error, _hint_threshold_inclusive, _hint_no_guard, _hint_solution_sign,
+                            _hint_solution_swapped],
                      forbidden=FORBIDDEN)
 
 
 # --------------------------------------------------------------------------- lucas_kanade_optical_flow
 
+def _gradients_of(I1, I2, gradient_of):
+    frame = {"first": I1, "second": I2, "mean": 0.5 * (I1 + I2)}[gradient_of]
+    return _ref().compute_gradients(frame)
+
+
 def _loop_variant(I1, I2, window_size, *, start=None, stop=None, scale=1.0, sign=1.0, guard=True,
-                  normal_equations=False):
+                  normal_equations=False, rows_short=0, cols_short=0, gradient_of="first"):
     """The loop with one deliberate mistake, to recognise it in a student's result."""
     ref = _ref()
     I1 = np.asarray(I1, dtype=np.float64)
@@ -347,13 +417,13 @@ def _loop_variant(I1, I2, window_size, *, start=None, stop=None, scale=1.0, sign
     h = window_size // 2
     start = -h if start is None else start
     stop = h + 1 if stop is None else stop
-    Ix, Iy = ref.compute_gradients(I1)
+    Ix, Iy = _gradients_of(I1, I2, gradient_of)
     Ix, Iy = Ix * scale, Iy * scale
     It = I2 - I1
     U = np.full(I1.shape, np.nan)
     V = np.full(I1.shape, np.nan)
-    for y in range(h, I1.shape[0] - h):
-        for x in range(h, I1.shape[1] - h):
+    for y in range(h, I1.shape[0] - h - rows_short):
+        for x in range(h, I1.shape[1] - h - cols_short):
             rows = slice(max(0, y + start), y + stop)
             cols = slice(max(0, x + start), x + stop)
             A = np.column_stack([Ix[rows, cols].ravel(), Iy[rows, cols].ravel()])
@@ -411,6 +481,27 @@ def _hint_flow_sign(actual, expected, case):
     return None
 
 
+def _hint_flow_loop_range(actual, expected, case):
+    I1, I2, w = case.args[:3]
+    for rows_short, cols_short, what in [(1, 0, "the last row"), (0, 1, "the last column"), (1, 1, "the last row and column")]:
+        if _pairclose(actual, _loop_variant(I1, I2, w, rows_short=rows_short, cols_short=cols_short)):
+            return (f"your loop stops one pixel early: {what} whose window still fits is NaN. The windows that "
+                    "fit are centred on rows h .. H-1-h (h = window_size // 2), and range() excludes its end, so "
+                    "the loop's end is one past the last centre.")
+    return None
+
+
+def _hint_flow_gradient_frame(actual, expected, case):
+    I1, I2, w = case.args[:3]
+    if _commonclose(actual, _loop_variant(I1, I2, w, gradient_of="second")):
+        return ("your spatial gradients are those of I2: the pseudocode's step 1 takes them of the first frame, "
+                "compute_gradients(I1), the frame in which the window's pixels are chosen.")
+    if _commonclose(actual, _loop_variant(I1, I2, w, gradient_of="mean")):
+        return ("your spatial gradients are those of the mean frame (I1 + I2) / 2. That is one of Barron's "
+                "refinements, and a good one, but this exercise is the pseudocode: gradients of I1.")
+    return None
+
+
 def _hint_flow_scale(actual, expected, case):
     if not isinstance(actual, (tuple, list)) or len(actual) != 2:
         return None
@@ -422,9 +513,9 @@ def _hint_flow_scale(actual, expected, case):
         return None
     ratio = float(np.median(a[both] / e[both]))
     if abs(ratio - 1) > 1e-3 and np.allclose(a[both], ratio * e[both], rtol=1e-6, atol=1e-9):
-        return (f"your flow is the expected one times {ratio:.4g}: the gradients have the wrong scale "
-                f"(a gradient k times too large gives a flow k times too small). compute_gradients must "
-                f"return central differences (I[x+1] - I[x-1]) / 2.")
+        return (f"your flow is the expected one times {ratio:.4g}: the gradients you use have the wrong scale "
+                f"(a gradient k times too large gives a flow k times too small). Use compute_gradients, the "
+                f"central differences (I[x+1] - I[x-1]) / 2, as they are.")
     return None
 
 
@@ -455,8 +546,8 @@ def _hint_flow_guard(actual, expected, case):
         zeros = np.all(a[border] == 0)
         why = " (the pseudocode's zeros_like leaves 0 there, which claims 'no motion')" if zeros else ""
         return ("at the border the window does not fit inside the image and the flow is unknown: leave NaN "
-                f"there{why}. Start from np.full(I1.shape, np.nan) and loop over rows h .. H-h-1 and "
-                "columns h .. W-h-1 (h = window_size // 2).")
+                f"there{why}. Start from arrays of NaN, and visit only the pixels whose whole window is "
+                "inside the image.")
     if np.any(np.isfinite(a[inner]) & np.isnan(e[inner])):
         return ("where AᵀA is (nearly) singular, a flat patch or a straight edge, the expected flow is NaN but "
                 "yours is a number: solve_linear_system must guard with the smaller eigenvalue of AᵀA / n "
@@ -515,9 +606,490 @@ def lucas_kanade_optical_flow(student):
              (np.rint(_pattern((14, 17), seed=5)).astype(np.uint8),
               np.rint(_pattern((14, 17), (0.4, 0.3), seed=5)).astype(np.uint8), 5)),
     ]
-    return run_check("lucas_kanade_optical_flow", _catching(student) if callable(student) else student,
-                     _ref().lucas_kanade_optical_flow, cases,
+    return run_check("lucas_kanade_optical_flow", _catching(student, _pseudocode_stand_ins()) if callable(student)
+                     else student, _ref().lucas_kanade_optical_flow, cases,
                      compare=_allowing_raised(compare_tuple_of_arrays(("U", "V"), atol=1e-6)),
-                     hints=[_hint_flow_index_error, _hint_linalg_error, _hint_flow_transposed, hint_swapped_pair, _hint_flow_sign,
-                            _hint_flow_uint8, _hint_flow_scale, _hint_flow_window, _hint_flow_all_nan, _hint_flow_normal_equations, _hint_flow_guard],
-                     forbidden=FORBIDDEN, timeout=20.0)
+                     hints=[_hint_flow_index_error, _hint_linalg_error, _hint_flow_transposed, _hint_flow_uv_order,
+                            _hint_flow_sign, _hint_flow_uint8, _hint_flow_scale, _hint_flow_window,
+                            _hint_flow_loop_range, _hint_flow_gradient_frame, _hint_flow_all_nan,
+                            _hint_flow_normal_equations, _hint_flow_guard],
+                     forbidden=OPTICAL_FLOW_LIBRARIES + ["motionlab.flow.lucas_kanade.lucas_kanade_optical_flow"],
+                     timeout=20.0)
+
+
+def _pseudocode_stand_ins():
+    """The references of exercises 1-3, under the names the student's loop calls them by."""
+    ref = _ref()
+    return {"compute_gradients": ref.compute_gradients, "extract_local_region": ref.extract_local_region,
+            "solve_linear_system": ref.solve_linear_system}
+
+
+def _hint_flow_uv_order(actual, expected, case):
+    if isinstance(actual, (tuple, list)) and len(actual) == 2 and close(actual[0], expected[1]) \
+            and close(actual[1], expected[0]):
+        return ("U and V come back in the wrong order: return (U, V), U the motion along x (columns), V along y. "
+                "(While this check runs, the earlier exercises that your function calls are the course's: the "
+                "mistake is in this function.)")
+    return None
+
+
+# --------------------------------------------------------------------------- lucas_kanade_vectorized
+
+def _dense_variant(I1, I2, window_size, min_eigenvalue=1.0, *, sums=False, product_of_means=False,
+                   border=True, guard="eigenvalue", gradient_of="first", sign=1.0):
+    """The vectorized flow with one deliberate mistake, to recognise it in a student's result."""
+    from scipy import ndimage
+
+    I1 = np.asarray(I1, dtype=np.float64)
+    I2 = np.asarray(I2, dtype=np.float64)
+    Ix, Iy = _gradients_of(I1, I2, gradient_of)
+    It = sign * (I2 - I1)
+    n = window_size * window_size if sums else 1.0
+
+    def box(image):
+        return n * ndimage.uniform_filter(image, window_size, mode="nearest")
+
+    a, b, c = box(Ix * Ix), box(Ix * Iy), box(Iy * Iy)
+    if product_of_means:
+        p, q = box(Ix) * box(It) / n, box(Iy) * box(It) / n
+    else:
+        p, q = box(Ix * It), box(Iy * It)
+    det = a * c - b * b
+    smaller = 0.5 * (a + c) - np.sqrt(0.25 * (a - c) ** 2 + b * b)
+    reliable = (smaller if guard == "eigenvalue" else np.abs(det)) >= min_eigenvalue
+    reliable &= det > 0
+    if border:
+        h = window_size // 2
+        inside = np.zeros(I1.shape, dtype=bool)
+        inside[h:I1.shape[0] - h, h:I1.shape[1] - h] = True
+        reliable &= inside
+    with np.errstate(divide="ignore", invalid="ignore"):
+        U = np.where(reliable, (-c * p + b * q) / det, np.nan)
+        V = np.where(reliable, (-a * q + b * p) / det, np.nan)
+    return U, V
+
+
+def _hint_dense_sums(actual, expected, case):
+    I1, I2, w = case.args[:3]
+    threshold = case.kwargs.get("min_eigenvalue", 1.0)
+    if _pairclose(actual, _dense_variant(I1, I2, w, threshold, sums=True)):
+        return ("your guard lets through windows whose AᵀA / n is below min_eigenvalue: it tests window sums, "
+                "which grow with the window's n pixels. Take window means (a box filter that divides by n), as "
+                "the loop's AᵀA / n; the flow itself does not change, only which pixels are NaN.")
+    return None
+
+
+def _hint_dense_product_of_means(actual, expected, case):
+    I1, I2, w = case.args[:3]
+    if _commonclose(actual, _dense_variant(I1, I2, w, product_of_means=True)):
+        return ("you multiplied window means, mean(Ix) * mean(It), where the normal equations hold the mean of "
+                "the product, mean(Ix * It): multiply pixel by pixel first, then take the window mean.")
+    return None
+
+
+def _hint_dense_border(actual, expected, case):
+    if not isinstance(actual, (tuple, list)) or len(actual) != 2:
+        return None
+    a = np.asarray(actual[0], dtype=np.float64)
+    h = case.args[2] // 2
+    if a.shape != np.shape(expected[0]) or h == 0:
+        return None
+    edge = np.ones(a.shape, dtype=bool)
+    edge[h:a.shape[0] - h, h:a.shape[1] - h] = False
+    if np.any(np.isfinite(a[edge])):
+        return ("you have estimates within window_size // 2 of the border, where the window leaves the image "
+                "(the box filter makes up the missing pixels there): the loop leaves them NaN, and so must you.")
+    return None
+
+
+def _hint_dense_guard(actual, expected, case):
+    I1, I2, w = case.args[:3]
+    threshold = case.kwargs.get("min_eigenvalue", 1.0)
+    if _pairclose(actual, _dense_variant(I1, I2, w, threshold, guard="determinant")):
+        return ("your guard tests the determinant of AᵀA / n; the loop's tests its smaller eigenvalue, "
+                "(a + c)/2 - sqrt(((a - c)/2)^2 + b^2) for the matrix [[a, b], [b, c]]. The determinant is "
+                "the product of the two eigenvalues: a straight edge with strong contrast passes it.")
+    return None
+
+
+def _hint_dense_cramer(actual, expected, case):
+    if not isinstance(actual, (tuple, list)) or len(actual) != 2:
+        return None
+    a = [np.asarray(v, dtype=np.float64) for v in actual]
+    e = [np.asarray(v, dtype=np.float64) for v in expected]
+    if any(x.shape != y.shape for x, y in zip(a, e)):
+        return None
+    same_nan = all(np.array_equal(np.isnan(x), np.isnan(y)) for x, y in zip(a, e))
+    if same_nan and not close(a[0], e[0]) and close(a[1], e[1]):
+        return "V is right and U is not: check the numerator of u in Cramer's rule (which products, which signs)."
+    if same_nan and close(a[0], e[0]) and not close(a[1], e[1]):
+        return "U is right and V is not: check the numerator of v in Cramer's rule (which products, which signs)."
+    return None
+
+
+def _dense_flow_hints():
+    return [_hint_flow_transposed, _hint_flow_uv_order, _hint_flow_sign, _hint_flow_uint8, _hint_dense_border,
+            _hint_dense_sums, _hint_dense_guard, _hint_dense_product_of_means, _hint_flow_gradient_frame,
+            _hint_dense_cramer]
+
+
+def lucas_kanade_vectorized(student):
+    """Check ``lucas_kanade_vectorized(I1, I2, window_size, min_eigenvalue=1.0) -> (U, V)``: the loop's numbers."""
+    low_right = _pattern((24, 30), seed=2)
+    low_right[:, 15:] = 128.0 + 0.04 * (low_right[:, 15:] - 128.0)
+    low_right_moved = _pattern((24, 30), (0.3, 0.2), seed=2)
+    low_right_moved[:, 15:] = 128.0 + 0.04 * (low_right_moved[:, 15:] - 128.0)
+    cases = [
+        Case("a smooth pattern moved by (0.3, -0.2), 16x20, window 5",
+             (_pattern((16, 20), seed=0), _pattern((16, 20), (0.3, -0.2), seed=0), 5)),
+        Case("a non-square 21x13 pattern moved by (-0.25, 0.4), window 7",
+             (_pattern((21, 13), seed=1), _pattern((21, 13), (-0.25, 0.4), seed=1), 7)),
+        Case("textured left, low-contrast right (NaN where AᵀA / n is small), window 5",
+             (low_right, low_right_moved, 5)),
+        Case("a straight edge moving right by 0.4 (the aperture problem), window 5",
+             (_edge((12, 16), 7.0), _edge((12, 16), 7.4), 5)),
+        Case("a straight edge with min_eigenvalue=0.05 (the determinant is not the test), window 5",
+             (_edge((12, 16), 7.0) + 0.3 * _pattern((12, 16), seed=6), _edge((12, 16), 7.4)
+              + 0.3 * _pattern((12, 16), (0.4, 0.0), seed=6), 5), {"min_eigenvalue": 0.05}),
+        Case("uint8 frames moved by (0.4, 0.3), window 5",
+             (np.rint(_pattern((14, 17), seed=5)).astype(np.uint8),
+              np.rint(_pattern((14, 17), (0.4, 0.3), seed=5)).astype(np.uint8), 5)),
+        Case("a 60x80 pattern moved by (0.2, 0.1), window 15",
+             (_pattern((60, 80), seed=7), _pattern((60, 80), (0.2, 0.1), seed=7), 15)),
+    ]
+    return run_check("lucas_kanade_vectorized", _catching(student, {"compute_gradients": _ref().compute_gradients})
+                     if callable(student) else student, _ref().lucas_kanade, cases,
+                     compare=_allowing_raised(compare_tuple_of_arrays(("U", "V"), atol=1e-6)),
+                     hints=_dense_flow_hints(), forbidden=OPTICAL_FLOW_LIBRARIES
+                     + ["motionlab.flow.lucas_kanade.lucas_kanade_optical_flow",
+                        "motionlab.flow.lucas_kanade.solve_linear_system"])
+
+
+# --------------------------------------------------------------------------- endpoint_error, angular_error
+
+def _error_cases():
+    rng = np.random.default_rng(11)
+    shape = (6, 7)
+    truth = rng.normal(0, 1.5, shape + (2,))
+    U = truth[..., 0] + rng.normal(0, 0.3, shape)
+    V = truth[..., 1] + rng.normal(0, 0.3, shape)
+    U_nan, V_nan = U.copy(), V.copy()
+    U_nan[0, :3] = V_nan[0, :3] = np.nan
+    U_nan[4, 2] = V_nan[4, 2] = np.nan
+    truth_gaps = truth.copy()
+    truth_gaps[2, 5] = np.nan
+    valid = np.ones(shape, dtype=bool)
+    valid[:, -2:] = False
+    # the same (u, v) as the truth: the cosine rounds to slightly above 1 here
+    same = np.broadcast_to(np.array([-1.407, -2.531]), (3, 4, 2)).copy()
+    big = rng.normal(0, 8, shape + (2,))
+    return [
+        Case("a 6x7 estimate with small errors", (U, V, truth)),
+        Case("no motion estimated, small true motion", (np.zeros(shape), np.zeros(shape), 0.2 * truth)),
+        Case("NaN estimates (no estimate) are left out", (U_nan, V_nan, truth)),
+        Case("an unknown truth (NaN) is left out", (U, V, truth_gaps)),
+        Case("a valid mask: the last two columns do not count", (U_nan, V_nan, truth), {"valid": valid}),
+        Case("large motions and large errors", (big[..., 0] + 1.0, big[..., 1] - 2.0, big)),
+        Case("an exact estimate (the angle must be 0, not NaN)", (same[..., 0].copy(), same[..., 1].copy(), same)),
+    ]
+
+
+def _compare_number(atol):
+    def compare(actual, expected, case):
+        try:
+            value = float(actual)
+        except (TypeError, ValueError):
+            return f"expected a number (a float), got {type(actual).__name__}"
+        if np.isnan(value) and not np.isnan(expected):
+            return f"expected {expected:.6g}, got NaN"
+        if not np.isclose(value, expected, atol=atol, rtol=1e-9):
+            return f"expected {expected:.6g}, got {value:.6g}"
+        return None
+    return compare
+
+
+def _known(U, V, truth, valid=None):
+    truth = np.asarray(truth, dtype=np.float64)
+    use = np.all(np.isfinite(truth), axis=-1) & np.isfinite(U) & np.isfinite(V)
+    if valid is not None:
+        use &= valid
+    return np.asarray(U, float)[use], np.asarray(V, float)[use], truth[..., 0][use], truth[..., 1][use]
+
+
+def _error_variants(case, kind):
+    """What the likeliest wrong formulas give on this case, by name."""
+    U, V, truth = case.args
+    valid = case.kwargs.get("valid")
+    u, v, ug, vg = _known(U, V, truth, valid)
+    everywhere = _known(U, V, truth)
+    out = {}
+    if kind == "endpoint":
+        out["squared"] = np.mean((u - ug) ** 2 + (v - vg) ** 2)
+        out["rms"] = np.sqrt(out["squared"])
+        out["l1"] = np.mean(np.abs(u - ug) + np.abs(v - vg))
+        out["sqrt of the mean of each"] = np.hypot(np.mean(u - ug), np.mean(v - vg))
+        uu, vv, gu, gv = everywhere
+        out["no valid"] = np.mean(np.hypot(uu - gu, vv - gv))
+    else:
+        dot2 = (u * ug + v * vg) / (np.hypot(u, v) * np.hypot(ug, vg))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out["two-d"] = np.nanmean(np.degrees(np.arccos(np.clip(dot2, -1, 1))))
+        cosine = (u * ug + v * vg + 1) / (np.sqrt(u * u + v * v + 1) * np.sqrt(ug * ug + vg * vg + 1))
+        out["radians"] = np.mean(np.arccos(np.clip(cosine, -1, 1)))
+        out["mean cosine"] = np.degrees(np.arccos(np.clip(np.mean(cosine), -1, 1)))
+        uu, vv, gu, gv = everywhere
+        c2 = (uu * gu + vv * gv + 1) / (np.sqrt(uu * uu + vv * vv + 1) * np.sqrt(gu * gu + gv * gv + 1))
+        out["no valid"] = np.degrees(np.mean(np.arccos(np.clip(c2, -1, 1))))
+    return out
+
+
+def _is(actual, value) -> bool:
+    try:
+        return bool(np.isclose(float(actual), value, rtol=1e-9, atol=1e-12))
+    except (TypeError, ValueError):
+        return False
+
+
+def _hint_error_nan(actual, expected, case):
+    try:
+        value = float(actual)
+    except (TypeError, ValueError):
+        return None
+    if not np.isnan(value):
+        return None
+    U, V, truth = case.args
+    if not (np.all(np.isfinite(U)) and np.all(np.isfinite(truth))):
+        return ("your mean is NaN: one NaN among the pixels makes the whole mean NaN. Average only over the "
+                "pixels that have an estimate (finite U and V) and a known truth (finite), inside valid.")
+    return ("your result is NaN although every input is finite: arccos of a cosine that rounding pushed just "
+            "above 1 (here the estimate equals the truth) is NaN. Clip the cosine to [-1, 1] first.")
+
+
+def _hint_endpoint(actual, expected, case):
+    variants = _error_variants(case, "endpoint")
+    messages = {
+        "squared": "you averaged the squared distance: take the square root pixel by pixel, then the mean.",
+        "rms": ("you took the root of the mean of squares (an RMS): the endpoint error is the mean of each "
+                "pixel's distance sqrt(du² + dv²)."),
+        "l1": "you added |du| + |dv|: the endpoint error is the Euclidean distance sqrt(du² + dv²) of each pixel.",
+        "sqrt of the mean of each": ("you averaged du and dv first, so errors in opposite directions cancel: take "
+                                     "each pixel's distance, then the mean."),
+        "no valid": "you ignored valid: pixels where valid is False do not count.",
+    }
+    for name, message in messages.items():
+        if _is(actual, variants[name]) and not _is(actual, expected):
+            return message
+    return None
+
+
+def _hint_angular(actual, expected, case):
+    variants = _error_variants(case, "angular")
+    messages = {
+        "two-d": ("you measured the angle between the 2-D vectors (u, v) and (u_gt, v_gt). Barron's angular "
+                  "error is the angle between the 3-D vectors (u, v, 1) and (u_gt, v_gt, 1): the third "
+                  "component makes it defined for no motion and weighs errors on small motions more."),
+        "radians": "your angle is in radians: the angular error is reported in degrees (np.degrees).",
+        "mean cosine": ("you took the arccos of the mean cosine: take each pixel's angle first, then the mean "
+                        "of the angles."),
+        "no valid": "you ignored valid: pixels where valid is False do not count.",
+    }
+    for name, message in messages.items():
+        if _is(actual, variants[name]) and not _is(actual, expected):
+            return message
+    return None
+
+
+def endpoint_error(student):
+    """Check ``endpoint_error(U, V, truth, valid=None) -> float``: mean distance over the known, estimated pixels."""
+    return run_check("endpoint_error", student, _flow().endpoint_error, _error_cases(),
+                     compare=_compare_number(1e-9), hints=[_hint_error_nan, _hint_endpoint],
+                     forbidden=["motionlab.flow.metrics"])
+
+
+def angular_error(student):
+    """Check ``angular_error(U, V, truth, valid=None) -> float``: Barron's mean angle of (u, v, 1), in degrees."""
+    return run_check("angular_error", student, _flow().angular_error, _error_cases(),
+                     compare=_compare_number(1e-7), hints=[_hint_error_nan, _hint_angular],
+                     forbidden=["motionlab.flow.metrics"])
+
+
+# --------------------------------------------------------------------------- warp
+
+def _reference_warp(image, U, V):
+    """``flow.warp(image, U, V)``: bilinear, NaN where (x + U, y + V) is outside the image."""
+    flow = _flow()
+    if hasattr(flow, "warp"):
+        return flow.warp(image, U, V)
+    # Until flow.warp lands (the library's refactor), the same rule written here.
+    from scipy import ndimage
+
+    image = np.asarray(image, dtype=np.float64)
+    rows, cols = np.indices(image.shape, dtype=np.float64)
+    rows, cols = rows + np.asarray(V, dtype=np.float64), cols + np.asarray(U, dtype=np.float64)
+    outside = ((rows < 0) | (rows > image.shape[0] - 1) | (cols < 0) | (cols > image.shape[1] - 1)
+               | ~np.isfinite(rows + cols))
+    out = ndimage.map_coordinates(image, [np.nan_to_num(rows), np.nan_to_num(cols)], order=1, mode="nearest")
+    out[outside] = np.nan
+    return out
+
+
+def _warp_variant(image, U, V, *, sign=1.0, swap=False, order=1, clamp=False):
+    from scipy import ndimage
+
+    image = np.asarray(image, dtype=np.float64)
+    U, V = (np.asarray(V, float), np.asarray(U, float)) if swap else (np.asarray(U, float), np.asarray(V, float))
+    rows, cols = np.indices(image.shape, dtype=np.float64)
+    rows, cols = rows + sign * V, cols + sign * U
+    outside = (rows < 0) | (rows > image.shape[0] - 1) | (cols < 0) | (cols > image.shape[1] - 1)
+    if order == 0:
+        rows, cols = np.rint(rows), np.rint(cols)
+    out = ndimage.map_coordinates(image, [np.nan_to_num(rows), np.nan_to_num(cols)], order=1, mode="nearest")
+    if not clamp:
+        out[outside] = np.nan
+    return out
+
+
+def _hint_warp(actual, expected, case):
+    if not isinstance(actual, np.ndarray) or actual.shape != np.shape(expected):
+        return None
+    image, U, V = case.args
+    checks = [
+        (dict(sign=-1.0), "you sampled at (x - U, y - V), a forward warp. The backward warp pulls the second frame "
+                          "back onto the first: the pixel (x, y) of the result is the image at (x + U, y + V), "
+                          "where that pixel has moved to."),
+        (dict(swap=True), "U and V are swapped: U moves along x (columns, the second index), V along y (rows)."),
+        (dict(order=0), "you took the nearest pixel: interpolate bilinearly between the four pixels around "
+                        "(x + U, y + V), weighted by the fractional parts."),
+        (dict(clamp=True), "where (x + U, y + V) falls outside the image the result must be NaN (there is no "
+                           "sample there), not a border pixel repeated."),
+    ]
+    for options, message in checks:
+        if close(actual, _warp_variant(image, U, V, **options), atol=1e-9) and not close(actual, expected):
+            return message
+    finite = np.isfinite(expected)
+    if np.array_equal(np.isfinite(actual), finite) is False and np.allclose(actual[finite & np.isfinite(actual)],
+                                                                           expected[finite & np.isfinite(actual)]):
+        return ("the values are right but the NaN are not where they should be: a point is outside when "
+                "x + U < 0 or x + U > W - 1 (likewise for y); exactly on the last column it is inside, and is "
+                "that column's value (take care that the right-hand neighbour does not run off the image).")
+    if close(actual.T, expected):
+        return "your result is transposed: images are indexed [row, column], [y, x]."
+    return None
+
+
+def warp(student):
+    """Check ``warp(image, U, V) -> (H, W) float64``: backward, bilinear, NaN outside."""
+    rng = np.random.default_rng(21)
+    image = rng.uniform(0, 255, (5, 6))
+    zero = np.zeros((5, 6))
+    cases = [
+        Case("no motion: the image itself", (image, zero, zero)),
+        Case("one pixel right (U = 1): the last column falls outside", (image, zero + 1.0, zero)),
+        Case("half a pixel down (V = 0.5)", (image, zero, zero + 0.5)),
+        Case("(U, V) = (0.3, 0.7): bilinear between four pixels", (image, zero + 0.3, zero + 0.7)),
+        Case("a different flow at every pixel, some outside", (image, rng.uniform(-2, 2, (5, 6)), rng.uniform(-2, 2, (5, 6)))),
+        Case("a point exactly on the last column (x + U = W - 1) is inside",
+             (image, np.full((5, 6), 5.0) - np.arange(6.0)[None, :], zero + 0.25)),
+        Case("uint8 image, non-square 4x7", (rng.integers(0, 256, (4, 7), dtype=np.uint8),
+                                             rng.uniform(-1, 1, (4, 7)), rng.uniform(-1, 1, (4, 7)))),
+    ]
+    return run_check("warp", student, _reference_warp, cases, compare=compare_arrays(atol=1e-9),
+                     hints=[_hint_warp], forbidden=INTERPOLATORS)
+
+
+# --------------------------------------------------------------------------- coarse_to_fine_lucas_kanade
+
+def _reference_dense(I1, I2, window_size, min_eigenvalue=1.0):
+    """The vectorized flow, standing in for the student's; says so when the second frame holds NaN."""
+    if not np.all(np.isfinite(np.asarray(I2, dtype=np.float64))):
+        raise ValueError("lucas_kanade_vectorized was given a frame with NaN (the warp's samples that fell "
+                         "outside the image): a box filter spreads NaN along the rows. Replace them by the first "
+                         "frame's pixels before estimating.")
+    return _ref().lucas_kanade(I1, I2, window_size, min_eigenvalue)
+
+
+def _upsample_nearest(F, shape):
+    return np.repeat(np.repeat(F, 2, axis=0), 2, axis=1)[:shape[0], :shape[1]]
+
+
+def _coarse_to_fine(I1, I2, window_size, levels, iterations=3, *, factor=2.0, sign=1.0, keep_guess=True,
+                    final_nan=True):
+    """Coarse-to-fine Lucas-Kanade, as the exercise states it (the reference; the keywords plant mistakes)."""
+    flow = _flow()
+    pyramid1, pyramid2 = flow.gaussian_pyramid(I1, levels), flow.gaussian_pyramid(I2, levels)
+    U = np.zeros(pyramid1[-1].shape)
+    V = np.zeros(pyramid1[-1].shape)
+    reliable = np.zeros(U.shape, dtype=bool)
+    for level in range(levels, -1, -1):
+        J1, J2 = pyramid1[level], pyramid2[level]
+        if level < levels:  # one level finer: every coarse pixel is 2 x 2 fine ones, its motion twice as long
+            U, V = (factor * _upsample_nearest(F, J1.shape) for F in (U, V))
+        for _ in range(iterations):
+            warped = _reference_warp(J2, U, V)
+            warped = np.where(np.isnan(warped), J1, warped)
+            dU, dV = _ref().lucas_kanade(J1, warped, window_size)
+            reliable = np.isfinite(dU)
+            if keep_guess:  # an unreliable increment (NaN) leaves the guess as it was
+                U = np.where(reliable, U + sign * np.nan_to_num(dU), U)
+                V = np.where(reliable, V + sign * np.nan_to_num(dV), V)
+            else:
+                U, V = U + sign * dU, V + sign * dV
+    if final_nan:
+        U, V = np.where(reliable, U, np.nan), np.where(reliable, V, np.nan)
+    return U, V
+
+
+def _hint_coarse_to_fine(actual, expected, case):
+    if not isinstance(actual, (tuple, list)) or len(actual) != 2:
+        return None
+    I1, I2, w, levels = case.args[:4]
+    iterations = case.args[4] if len(case.args) > 4 else case.kwargs.get("iterations", 3)
+    a = [np.asarray(F, dtype=np.float64) for F in actual]
+    if any(F.shape != np.shape(E) for F, E in zip(a, expected)):
+        return ("your flow does not have the image's shape: after the finest level, the flow lives on the "
+                "first frame's grid (H, W). Crop the upsampled flow to each level's shape.")
+    if levels > 0 and _commonclose(actual, _coarse_to_fine(I1, I2, w, levels, iterations, factor=1.0), atol=1e-4):
+        return ("you upsampled the flow without doubling it: a motion of d coarse pixels is 2d pixels one level "
+                "finer, since each coarse pixel spans two fine ones.")
+    if levels > 0 and _commonclose(actual, _coarse_to_fine(I1, I2, w, 0, iterations), atol=1e-4):
+        return ("your result is what a single level gives: start at the coarsest level of the pyramid "
+                "(pyramid[levels]) and work down to level 0.")
+    if _commonclose(actual, _coarse_to_fine(I1, I2, w, levels, iterations, sign=-1.0), atol=1e-4):
+        return ("you subtracted the increment: the warped frame still moves by (dU, dV) relative to the first, "
+                "so the flow becomes U + dU.")
+    if _commonclose(actual, _coarse_to_fine(I1, I2, w, levels, iterations, keep_guess=False), atol=1e-4):
+        return ("you added every increment, NaN ones too: where the window is unreliable the increment is NaN, "
+                "and the flow becomes NaN there, so the next warp has no guess. Where an increment is NaN, keep "
+                "the guess as it was.")
+    expected_finite = np.isfinite(expected[0])
+    if np.any(np.isnan(a[0]) & expected_finite):
+        return (f"your flow is NaN at {int(np.sum(np.isnan(a[0]) & expected_finite))} pixels where it should be "
+                "a number. NaN spreads: where the warp samples outside the image, replace them by J1's pixels "
+                "before estimating; where an increment is NaN (unreliable), keep the guess instead of adding it.")
+    if np.any(np.isfinite(a[0]) & ~expected_finite):
+        return ("you have numbers where the last increment at the finest level was unreliable (NaN): there the "
+                "result must be NaN, so that it says it does not know.")
+    return None
+
+
+def coarse_to_fine_lucas_kanade(student):
+    """Check ``coarse_to_fine_lucas_kanade(I1, I2, window_size, levels, iterations=3) -> (U, V)``."""
+    cases = [
+        Case("one level, 3 warps, a pattern moved by (0.8, -0.5), 32x40, window 7",
+             (_pattern((32, 40), seed=8), _pattern((32, 40), (0.8, -0.5), seed=8), 7, 0)),
+        Case("2 levels, 3 warps, a pattern moved by (3.0, 2.0), 48x64, window 7",
+             (_pattern((48, 64), seed=9), _pattern((48, 64), (3.0, 2.0), seed=9), 7, 2)),
+        Case("1 level, 1 warp, odd size 37x45, moved by (-1.5, 1.0), window 5",
+             (_pattern((37, 45), seed=10), _pattern((37, 45), (-1.5, 1.0), seed=10), 5, 1, 1)),
+        Case("2 levels, 2 warps, a textured left half and a flat right half, window 7",
+             (np.where(np.arange(64) < 32, _pattern((48, 64), seed=12), 128.0),
+              np.where(np.arange(64) < 32, _pattern((48, 64), (2.0, 1.0), seed=12), 128.0), 7, 2, 2)),
+    ]
+    stand_ins = {"warp": _reference_warp, "lucas_kanade_vectorized": _reference_dense}
+    return run_check("coarse_to_fine_lucas_kanade", _catching(student, stand_ins) if callable(student) else student,
+                     _coarse_to_fine, cases,
+                     compare=_allowing_raised(compare_tuple_of_arrays(("U", "V"), atol=1e-6)),
+                     hints=[_hint_flow_uv_order, _hint_coarse_to_fine],
+                     forbidden=["motionlab.flow.lucas_kanade.iterative_lucas_kanade",
+                                "motionlab.flow.lucas_kanade.pyramidal_lucas_kanade", "cv2.calcOpticalFlowPyrLK",
+                                "cv2.calcOpticalFlowFarneback", "skimage.registration"])
