@@ -739,13 +739,15 @@ def test_warp_rejects_mistakes(impl, hint):
 
 _C2F = {"np": np, "flow": flow}
 exec(
+    "def compute_gradients(image):\n"
+    "    return np.zeros(image.shape), np.zeros(image.shape)\n"  # wrong: the check's stand-in is used
     "def warp(image, U, V):\n"
     "    raise NotImplementedError()\n"  # unfinished: the check's stand-in is used
     "def lucas_kanade_vectorized(I1, I2, window_size, min_eigenvalue=1.0):\n"
     "    return -np.ones(I1.shape), np.ones(I1.shape)\n"  # wrong: the check's stand-in is used
     "def upsample(F, shape, factor):\n"
     "    return factor * F.repeat(2, 0).repeat(2, 1)[:shape[0], :shape[1]]\n"
-    "def make(factor=2.0, sign=1.0, fill=True, keep_guess=True, final_nan=True, one_level=False):\n"
+    "def make(factor=2.0, update='whole', fill_warp=True, median=True, final_nan=True, one_level=False):\n"
     "    def coarse_to_fine_lucas_kanade(I1, I2, window_size, levels, iterations=3):\n"
     "        if one_level:\n"
     "            levels = 0\n"
@@ -756,25 +758,32 @@ exec(
     "            J1, J2 = p1[level], p2[level]\n"
     "            if level != levels:\n"
     "                U, V = upsample(U, J1.shape, factor), upsample(V, J1.shape, factor)\n"
+    "            Ix, Iy = compute_gradients(J1)\n"
     "            for _ in range(iterations):\n"
     "                warped = warp(J2, U, V)\n"
-    "                if fill:\n"
+    "                if fill_warp:\n"
     "                    warped[np.isnan(warped)] = J1[np.isnan(warped)]\n"
-    "                dU, dV = lucas_kanade_vectorized(J1, warped, window_size)\n"
-    "                ok = ~np.isnan(dU)\n"
-    "                if keep_guess:\n"
-    "                    U[ok] += sign * dU[ok]\n"
-    "                    V[ok] += sign * dV[ok]\n"
+    "                if update == 'whole':\n"
+    "                    warped = warped - Ix * U - Iy * V\n"
+    "                U1, V1 = lucas_kanade_vectorized(J1, warped, window_size)\n"
+    "                if update == 'increment':\n"
+    "                    U1, V1 = U + U1, V + V1\n"
+    "                ok = ~np.isnan(U1)\n"
+    "                if not ok.any():\n"
+    "                    continue\n"
+    "                if median:\n"
+    "                    U1[~ok], V1[~ok] = np.median(U1[ok]), np.median(V1[ok])\n"
     "                else:\n"
-    "                    U, V = U + sign * dU, V + sign * dV\n"
+    "                    U1[~ok], V1[~ok] = U[~ok], V[~ok]\n"
+    "                U, V = U1, V1\n"
     "        if final_nan:\n"
     "            U[~ok], V[~ok] = np.nan, np.nan\n"
     "        return U, V\n"
     "    return coarse_to_fine_lucas_kanade\n", _C2F)
 
 
-def coarse_to_fine_bilinear_free(I1, I2, window_size, levels, iterations=3):
-    """Another correct loop: a Kronecker product to upsample, np.nan_to_num for the updates."""
+def coarse_to_fine_kron(I1, I2, window_size, levels, iterations=3):
+    """Another correct loop: a Kronecker product to upsample, np.where and np.nanmedian for the updates."""
     from motionlab.checks.lucas_kanade import _reference_dense, _reference_warp
 
     p1, p2 = flow.gaussian_pyramid(I1, levels), flow.gaussian_pyramid(I2, levels)
@@ -784,25 +793,41 @@ def coarse_to_fine_bilinear_free(I1, I2, window_size, levels, iterations=3):
         if U.shape != J1.shape:
             H, W = J1.shape
             U, V = (2 * np.kron(F, np.ones((2, 2)))[:H, :W] for F in (U, V))
+        Ix, Iy = np.gradient(J1, axis=1), np.gradient(J1, axis=0)
         for _ in range(iterations):
             warped = _reference_warp(J2, U, V)
-            dU, dV = _reference_dense(J1, np.where(np.isfinite(warped), warped, J1), window_size)
-            U, V, last = U + np.nan_to_num(dU), V + np.nan_to_num(dV), np.isfinite(dU)
+            linearised = np.where(np.isfinite(warped), warped, J1) - Ix * U - Iy * V
+            U_new, V_new = _reference_dense(J1, linearised, window_size)
+            last = np.isfinite(U_new)
+            if last.any():
+                U = np.where(last, U_new, np.nanmedian(U_new))
+                V = np.where(last, V_new, np.nanmedian(V_new))
     return np.where(last, U, np.nan), np.where(last, V, np.nan)
 
 
-@pytest.mark.parametrize("impl", [_C2F["make"](), coarse_to_fine_bilinear_free])
+@pytest.mark.parametrize("impl", [_C2F["make"](), coarse_to_fine_kron])
 def test_coarse_to_fine_accepts_correct(impl, capsys):
     assert checks.coarse_to_fine_lucas_kanade(impl) == 4
     assert capsys.readouterr().out == "coarse_to_fine_lucas_kanade: 4 cases passed\n"
 
 
+def test_coarse_to_fine_reference_follows_the_truth():
+    """The check's reference against generated ground truth: a 6-pixel shift, where one level fails."""
+    from motionlab.checks.lucas_kanade import _coarse_to_fine
+    from motionlab.data import sequences
+
+    pair = sequences.translation(size=(128, 128), shift=(4.8, 3.6))
+    assert flow.endpoint_error(*_coarse_to_fine(pair.frame1, pair.frame2, 15, 2), pair.flow, pair.valid) < 0.1
+    assert flow.endpoint_error(*_coarse_to_fine(pair.frame1, pair.frame2, 15, 0), pair.flow, pair.valid) > 1.0
+
+
 @pytest.mark.parametrize("mistake, hint", [
     (dict(factor=1.0), r"without doubling it"),
     (dict(one_level=True), r"single level"),
-    (dict(sign=-1.0), r"subtracted the increment"),
-    (dict(fill=False), r"given a frame with NaN.*Replace them"),
-    (dict(keep_guess=False), r"added every increment, NaN ones too.*keep the guess"),
+    (dict(update="increment"), r"added the flow of the warped frame to the guess"),
+    (dict(update="residual"), r"only what is left of the motion"),
+    (dict(fill_warp=False), r"given a frame with NaN.*Replace them"),
+    (dict(median=False), r"kept the old guess.*median"),
     (dict(final_nan=False), r"must be NaN"),
 ])
 def test_coarse_to_fine_rejects_mistakes(mistake, hint):

@@ -10,8 +10,9 @@ error without its third component; and calls to the library functions an exercis
 A function built on earlier exercises is checked with the course's references standing in for
 them (``stand_ins``), so a mistake in an earlier exercise is reported once, by its own check.
 Two references are not public functions of the library and are written here from public ones:
-one coarse-to-fine Lucas-Kanade with nearest-neighbour upsampling (:func:`_coarse_to_fine`), and
-the vectorized flow of a pair whose second frame may hold the warp's NaN (:func:`_reference_dense`).
+one coarse-to-fine Lucas-Kanade with nearest-neighbour upsampling and a median fill (:func:`_coarse_to_fine`,
+from ``flow.gaussian_pyramid``, ``flow.warp`` and ``flow.lucas_kanade``), and the vectorized flow as a
+stand-in that names the warp's NaN when it gets them (:func:`_reference_dense`).
 """
 
 from __future__ import annotations
@@ -1012,9 +1013,14 @@ def _upsample_nearest(F, shape):
     return np.repeat(np.repeat(F, 2, axis=0), 2, axis=1)[:shape[0], :shape[1]]
 
 
-def _coarse_to_fine(I1, I2, window_size, levels, iterations=3, *, factor=2.0, sign=1.0, keep_guess=True,
+def _coarse_to_fine(I1, I2, window_size, levels, iterations=3, *, factor=2.0, update="whole", fill="median",
                     final_nan=True):
-    """Coarse-to-fine Lucas-Kanade, as the exercise states it (the reference; the keywords plant mistakes)."""
+    """Coarse-to-fine Lucas-Kanade as the exercise states it (the reference; the keywords plant mistakes).
+
+    ``update``: "whole" (the exercise: the linearised frame gives the whole flow), "increment" (the
+    flow of the warped frame added to the guess), "residual" (the flow of the warped frame taken as
+    the flow). ``fill``: "median" (the exercise) or "keep" (an unreliable pixel keeps its guess).
+    """
     flow = _flow()
     pyramid1, pyramid2 = flow.gaussian_pyramid(I1, levels), flow.gaussian_pyramid(I2, levels)
     U = np.zeros(pyramid1[-1].shape)
@@ -1024,16 +1030,23 @@ def _coarse_to_fine(I1, I2, window_size, levels, iterations=3, *, factor=2.0, si
         J1, J2 = pyramid1[level], pyramid2[level]
         if level < levels:  # one level finer: every coarse pixel is 2 x 2 fine ones, its motion twice as long
             U, V = (factor * _upsample_nearest(F, J1.shape) for F in (U, V))
+        Ix, Iy = _ref().compute_gradients(J1)
         for _ in range(iterations):
             warped = _reference_warp(J2, U, V)
             warped = np.where(np.isnan(warped), J1, warped)
-            dU, dV = _ref().lucas_kanade(J1, warped, window_size)
-            reliable = np.isfinite(dU)
-            if keep_guess:  # an unreliable increment (NaN) leaves the guess as it was
-                U = np.where(reliable, U + sign * np.nan_to_num(dU), U)
-                V = np.where(reliable, V + sign * np.nan_to_num(dV), V)
+            # J2(x + U) ~ J2(x + U0) + Ix (U - U0) + Iy (V - V0): linearised around the guess (U0, V0)
+            second = warped - Ix * U - Iy * V if update == "whole" else warped
+            U_new, V_new = _ref().lucas_kanade(J1, second, window_size)
+            if update == "increment":
+                U_new, V_new = U + U_new, V + V_new
+            reliable = np.isfinite(U_new)
+            if not reliable.any():
+                continue
+            if fill == "median":  # the next warp needs a guess everywhere
+                U = np.where(reliable, U_new, np.median(U_new[reliable]))
+                V = np.where(reliable, V_new, np.median(V_new[reliable]))
             else:
-                U, V = U + sign * dU, V + sign * dV
+                U, V = np.where(reliable, U_new, U), np.where(reliable, V_new, V)
     if final_nan:
         U, V = np.where(reliable, U, np.nan), np.where(reliable, V, np.nan)
     return U, V
@@ -1048,26 +1061,35 @@ def _hint_coarse_to_fine(actual, expected, case):
     if any(F.shape != np.shape(E) for F, E in zip(a, expected)):
         return ("your flow does not have the image's shape: after the finest level, the flow lives on the "
                 "first frame's grid (H, W). Crop the upsampled flow to each level's shape.")
-    if levels > 0 and _commonclose(actual, _coarse_to_fine(I1, I2, w, levels, iterations, factor=1.0), atol=1e-4):
+
+    def like(**mistake):
+        return _commonclose(actual, _coarse_to_fine(I1, I2, w, levels, iterations, **mistake), atol=1e-4)
+
+    if levels > 0 and like(factor=1.0):
         return ("you upsampled the flow without doubling it: a motion of d coarse pixels is 2d pixels one level "
                 "finer, since each coarse pixel spans two fine ones.")
     if levels > 0 and _commonclose(actual, _coarse_to_fine(I1, I2, w, 0, iterations), atol=1e-4):
         return ("your result is what a single level gives: start at the coarsest level of the pyramid "
-                "(pyramid[levels]) and work down to level 0.")
-    if _commonclose(actual, _coarse_to_fine(I1, I2, w, levels, iterations, sign=-1.0), atol=1e-4):
-        return ("you subtracted the increment: the warped frame still moves by (dU, dV) relative to the first, "
-                "so the flow becomes U + dU.")
-    if _commonclose(actual, _coarse_to_fine(I1, I2, w, levels, iterations, keep_guess=False), atol=1e-4):
-        return ("you added every increment, NaN ones too: where the window is unreliable the increment is NaN, "
-                "and the flow becomes NaN there, so the next warp has no guess. Where an increment is NaN, keep "
-                "the guess as it was.")
+                "(the last in the list) and work down to the image (the first).")
+    if like(update="increment"):
+        return ("you added the flow of the warped frame to the guess (an increment). Subtract Ix U + Iy V from the "
+                "warped frame first: the flow between J1 and that linearised frame is the whole new flow, which "
+                "the window then averages, guess included, so that one step's errors are not carried into the next.")
+    if like(update="residual"):
+        return ("you took the flow between J1 and the warped frame as the new flow: that is only what is left of "
+                "the motion. Subtract Ix U + Iy V (the linearisation around the guess) from the warped frame first, "
+                "and the flow it gives is the whole flow.")
+    if like(fill="keep"):
+        return ("where the new estimate is NaN you kept the old guess; give those pixels the median of the level's "
+                "reliable estimates instead, so that every pixel starts the next warp from a sensible guess (the "
+                "border band of a coarse level would otherwise stay at 0 all the way down).")
     expected_finite = np.isfinite(expected[0])
     if np.any(np.isnan(a[0]) & expected_finite):
         return (f"your flow is NaN at {int(np.sum(np.isnan(a[0]) & expected_finite))} pixels where it should be "
-                "a number. NaN spreads: where the warp samples outside the image, replace them by J1's pixels "
-                "before estimating; where an increment is NaN (unreliable), keep the guess instead of adding it.")
+                "a number: NaN spreads. Where an estimate is NaN, the next warp still needs a number there (the "
+                "level's median).")
     if np.any(np.isfinite(a[0]) & ~expected_finite):
-        return ("you have numbers where the last increment at the finest level was unreliable (NaN): there the "
+        return ("you have numbers where the last estimate at the image's level was unreliable (NaN): there the "
                 "result must be NaN, so that it says it does not know.")
     return None
 
@@ -1085,7 +1107,8 @@ def coarse_to_fine_lucas_kanade(student):
              (np.where(np.arange(64) < 32, _pattern((48, 64), seed=12), 128.0),
               np.where(np.arange(64) < 32, _pattern((48, 64), (2.0, 1.0), seed=12), 128.0), 7, 2, 2)),
     ]
-    stand_ins = {"warp": _reference_warp, "lucas_kanade_vectorized": _reference_dense}
+    stand_ins = {"compute_gradients": _ref().compute_gradients, "warp": _reference_warp,
+                 "lucas_kanade_vectorized": _reference_dense}
     return run_check("coarse_to_fine_lucas_kanade", _catching(student, stand_ins) if callable(student) else student,
                      _coarse_to_fine, cases,
                      compare=_allowing_raised(compare_tuple_of_arrays(("U", "V"), atol=1e-6)),
