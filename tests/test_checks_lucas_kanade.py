@@ -514,15 +514,15 @@ def _dense_mistake(**mistake):
 
 
 def _dense_u_numerator(I1, I2, w, min_eigenvalue=1.0):
+    """A wrong numerator for u (V stays right)."""
     U, V = dense_uniform_filter(I1, I2, w, min_eigenvalue)
-    U2, _ = dense_uniform_filter(I1, I2 * 1.0 + 0.0, w, min_eigenvalue)
     return U + 0.1 * np.abs(V), V
 
 
 def _dense_uint8(I1, I2, w, min_eigenvalue=1.0):
-    Ix, Iy = good_gradients(I1)
-    return dense_uniform_filter(I1.astype(float), (I1 + (I2 - I1)).astype(float) if I1.dtype != np.uint8
-                                else (I2 - I1).astype(float) + I1.astype(float), w, min_eigenvalue)
+    """It = I2 - I1 taken in the frames' dtype: on uint8 it wraps around."""
+    wrapped_I2 = I1.astype(float) + (I2 - I1).astype(float)
+    return dense_uniform_filter(I1.astype(float), wrapped_I2, w, min_eigenvalue)
 
 
 @pytest.mark.parametrize("impl, hint", [
@@ -616,7 +616,8 @@ def _aae_unclipped(U, V, truth, valid=None):
     use = _use(U, V, truth, valid)
     u, v, g = U[use], V[use], truth[use]
     cos = (u * g[:, 0] + v * g[:, 1] + 1) / (np.sqrt(u * u + v * v + 1) * np.sqrt((g ** 2).sum(1) + 1))
-    return float(np.degrees(np.arccos(cos)).mean())
+    with np.errstate(invalid="ignore"):
+        return float(np.degrees(np.arccos(cos)).mean())
 
 
 @pytest.mark.parametrize("impl, hint", [

@@ -580,16 +580,16 @@ def _hint_flow_all_nan(actual, expected, case):
 
 def lucas_kanade_optical_flow(student):
     """Check ``lucas_kanade_optical_flow(I1, I2, window_size) -> (U, V)`` on small synthetic pairs."""
-    textured = _pattern((18, 22), seed=2)
+    textured = _pattern((14, 18), seed=2)
     flat_right = textured.copy()
-    flat_right[:, 11:] = 128.0
-    flat_right_moved = _pattern((18, 22), (0.3, 0.2), seed=2)
-    flat_right_moved[:, 11:] = 128.0
+    flat_right[:, 9:] = 128.0
+    flat_right_moved = _pattern((14, 18), (0.3, 0.2), seed=2)
+    flat_right_moved[:, 9:] = 128.0
     # a faint copy of the texture on the right: gradients of about a grey level, below the threshold of 1
     low_right = textured.copy()
-    low_right[:, 11:] = 128.0 + 0.04 * (textured[:, 11:] - 128.0)
-    low_right_moved = _pattern((18, 22), (0.3, 0.2), seed=2)
-    low_right_moved[:, 11:] = 128.0 + 0.04 * (low_right_moved[:, 11:] - 128.0)
+    low_right[:, 9:] = 128.0 + 0.04 * (textured[:, 9:] - 128.0)
+    low_right_moved = _pattern((14, 18), (0.3, 0.2), seed=2)
+    low_right_moved[:, 9:] = 128.0 + 0.04 * (low_right_moved[:, 9:] - 128.0)
     cases = [
         Case("a smooth pattern moved by (0.3, -0.2), 16x20, window 5",
              (_pattern((16, 20), seed=0), _pattern((16, 20), (0.3, -0.2), seed=0), 5)),
@@ -608,7 +608,7 @@ def lucas_kanade_optical_flow(student):
               np.rint(_pattern((14, 17), (0.4, 0.3), seed=5)).astype(np.uint8), 5)),
     ]
     return run_check("lucas_kanade_optical_flow", _catching(student, _pseudocode_stand_ins()) if callable(student)
-                     else student, _ref().lucas_kanade_optical_flow, cases,
+                     else student, _ref().lucas_kanade, cases,  # the loop's numbers and NaN, vectorized (faster)
                      compare=_allowing_raised(compare_tuple_of_arrays(("U", "V"), atol=1e-6)),
                      hints=[_hint_flow_index_error, _hint_linalg_error, _hint_flow_transposed, _hint_flow_uv_order,
                             _hint_flow_sign, _hint_flow_uint8, _hint_flow_scale, _hint_flow_window,
