@@ -238,7 +238,7 @@ def _guard_on_determinant(A, b, min_eigenvalue=1.0):
     (_negated, r"opposite sign"),
     (_swapped_uv, r"u and v are swapped"),
     (_ignores_threshold, r"no guard|min_eigenvalue"),
-    (_guard_on_determinant, r"smaller eigenvalue of AᵀA / n is 7.48, below min_eigenvalue = 100.*not the determinant"),
+    (_guard_on_determinant, r"smaller eigenvalue of AᵀA / n is 7.48, strictly below \(<\) min_eigenvalue = 100.*not the determinant"),
 ])
 def test_solve_linear_system_rejects_mistakes(impl, hint):
     with pytest.raises(AssertionError, match=hint):

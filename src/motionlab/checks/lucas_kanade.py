@@ -321,7 +321,7 @@ def extract_local_region(student):
 def _hint_linalg_error(actual, expected, case):
     if isinstance(actual, _Raised) and isinstance(actual.error, np.linalg.LinAlgError):
         return ("AᵀA is singular here (a flat patch or a straight edge), so it cannot be inverted. Guard it: "
-                "if the smaller eigenvalue of AᵀA / n (np.linalg.eigvalsh) is below min_eigenvalue, "
+                "if the smaller eigenvalue of AᵀA / n (np.linalg.eigvalsh) is strictly below (<) min_eigenvalue, "
                 "return np.array([np.nan, np.nan]).")
     return None
 
@@ -337,11 +337,11 @@ def _hint_no_guard(actual, expected, case):
     smallest_mean = np.linalg.eigvalsh(A.T @ A / len(A))[0]
     if smallest_sum >= threshold:
         return (f"your guard let this system through, but the smaller eigenvalue of AᵀA / n is {smallest_mean:.3g}, "
-                f"below min_eigenvalue = {threshold:g}. Test exactly that number: the smaller eigenvalue of "
+                f"strictly below (<) min_eigenvalue = {threshold:g}. Test exactly that number: the smaller eigenvalue of "
                 "AᵀA / n, the mean over the window, so that it does not depend on the window size "
                 f"(np.linalg.eigvalsh(AᵀA / n)[0]). Not AᵀA's own (here {smallest_sum:.3g}, it passes), and not the determinant or "
                 "the trace, which are not the smaller eigenvalue.")
-    return ("no guard for a singular AᵀA: here its smaller eigenvalue is below min_eigenvalue (a flat or nearly "
+    return ("no guard for a singular AᵀA: here its smaller eigenvalue is strictly below (<) min_eigenvalue (a flat or nearly "
             "flat patch, or a straight edge) and the flow is undetermined. Return np.array([np.nan, np.nan]); "
             "a pseudo-inverse would silently return 0 or the normal flow.")
 
