@@ -651,8 +651,8 @@ def warp_by_hand(image, U, V):
     H, W = image.shape
     rows, cols = np.indices(image.shape, dtype=np.float64)
     x, y = cols + U, rows + V
-    outside = (x < 0) | (x > W - 1) | (y < 0) | (y > H - 1)
-    x, y = np.clip(x, 0, W - 1), np.clip(y, 0, H - 1)
+    outside = ~np.isfinite(x + y) | (x < 0) | (x > W - 1) | (y < 0) | (y > H - 1)
+    x, y = np.clip(np.nan_to_num(x), 0, W - 1), np.clip(np.nan_to_num(y), 0, H - 1)
     x0 = np.minimum(np.floor(x).astype(int), W - 2)
     y0 = np.minimum(np.floor(y).astype(int), H - 2)
     fx, fy = x - x0, y - y0
@@ -680,8 +680,8 @@ def warp_pixel_loop(image, U, V):
 
 @pytest.mark.parametrize("impl", [warp_by_hand, warp_pixel_loop])
 def test_warp_accepts_correct(impl, capsys):
-    assert checks.warp(impl) == 7
-    assert capsys.readouterr().out == "warp: 7 cases passed\n"
+    assert checks.warp(impl) == 8
+    assert capsys.readouterr().out == "warp: 8 cases passed\n"
 
 
 def test_warp_reference_is_the_interpolation_of_scipy_and_opencv():
@@ -722,7 +722,14 @@ def _warp_last_column_outside(image, U, V):
     return out
 
 
+def _warp_nan_flow_unchecked(image, U, V):
+    """Bilinear and right wherever the flow is a number, but NaN flow indexes garbage."""
+    out = warp_by_hand(image, np.nan_to_num(U), np.nan_to_num(V))
+    return out
+
+
 @pytest.mark.parametrize("impl, hint", [
+    (_warp_nan_flow_unchecked, r"NaN are not where they should be"),
     (lambda image, U, V: warp_by_hand(image, -U, -V), r"forward warp"),
     (lambda image, U, V: warp_by_hand(image, V, U), r"U and V are swapped"),
     (_warp_nearest, r"nearest pixel"),

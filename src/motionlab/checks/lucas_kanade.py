@@ -970,9 +970,10 @@ def _hint_warp(actual, expected, case):
     finite = np.isfinite(expected)
     if np.array_equal(np.isfinite(actual), finite) is False and np.allclose(actual[finite & np.isfinite(actual)],
                                                                            expected[finite & np.isfinite(actual)]):
-        return ("the values are right but the NaN are not where they should be: a point is outside when "
-                "x + U < 0 or x + U > W - 1 (likewise for y); exactly on the last column it is inside, and is "
-                "that column's value (take care that the right-hand neighbour does not run off the image).")
+        return ("the values are right but the NaN are not where they should be: the result is NaN where the flow "
+                "is NaN, and where the point is outside, x + U < 0 or x + U > W - 1 (likewise for y); exactly on "
+                "the last column it is inside, and is that column's value (take care that the right-hand "
+                "neighbour does not run off the image).")
     if close(actual.T, expected):
         return "your result is transposed: images are indexed [row, column], [y, x]."
     return None
@@ -993,6 +994,7 @@ def warp(student):
              (image, np.full((5, 6), 5.0) - np.arange(6.0)[None, :], zero + 0.25)),
         Case("uint8 image, non-square 4x7", (rng.integers(0, 256, (4, 7), dtype=np.uint8),
                                              rng.uniform(-1, 1, (4, 7)), rng.uniform(-1, 1, (4, 7)))),
+        Case("NaN in the flow (no estimate there) gives NaN", (image, np.where(image > 128, np.nan, 0.4), zero - 0.3)),
     ]
     return run_check("warp", student, _reference_warp, cases, compare=compare_arrays(atol=1e-9),
                      hints=[_hint_warp], forbidden=INTERPOLATORS)
