@@ -935,6 +935,7 @@ def _reference_warp(image, U, V):
 
 
 def _warp_variant(image, U, V, *, sign=1.0, swap=False, order=1, clamp=False):
+    """The warp with one deliberate mistake, to recognise it in a student's result."""
     from scipy import ndimage
 
     image = np.asarray(image, dtype=np.float64)
