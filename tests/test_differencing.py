@@ -513,3 +513,72 @@ def test_track_nearest_follows_the_object_and_ignores_a_distractor():
     np.testing.assert_allclose(started[0], (51, 51))
     with pytest.raises(ValueError, match="start"):
         d.track_nearest([[]], start=(1, 2, 3))
+
+
+# --------------------------------------------------------------------------- the exercises' references
+
+def test_three_frame_mask_is_the_object_at_the_middle_frame():
+    frames, truth = _moving_square_frames(n=3, step=12, color=False)  # no self-overlap
+    mask = d.three_frame_mask(*frames, thresh=30)
+    expected = np.zeros_like(mask)
+    x, y, w, h = truth[1][0]
+    expected[y:y + h, x:x + w] = 255
+    np.testing.assert_array_equal(mask, expected)
+    with_opencv = cv2.bitwise_and(cv2.threshold(cv2.absdiff(frames[0], frames[1]), 30, 255, cv2.THRESH_BINARY)[1],
+                                  cv2.threshold(cv2.absdiff(frames[1], frames[2]), 30, 255, cv2.THRESH_BINARY)[1])
+    np.testing.assert_array_equal(mask, with_opencv)
+
+
+def test_three_frame_mask_validates():
+    a = np.zeros((4, 4), np.uint8)
+    with pytest.raises(ValueError, match="frame1 and frame2"):
+        d.three_frame_mask(a, a, np.zeros((4, 5), np.uint8))
+
+
+@pytest.mark.parametrize("selective", [False, True])
+def test_running_average_step_follows_cv2_accumulate_weighted(selective):
+    rng = np.random.default_rng(7)
+    background = rng.uniform(0, 255, (20, 30))
+    gray = rng.integers(0, 256, (20, 30), dtype=np.uint8)
+    before = background.copy()
+    mask, new = d.running_average_step(background, gray, alpha=0.2, thresh=40, selective=selective)
+    np.testing.assert_array_equal(background, before)
+    np.testing.assert_array_equal(mask, np.where(np.abs(gray - before) > 40, 255, 0))
+    accumulator = before.copy()
+    still = (mask == 0).astype(np.uint8) if selective else None
+    cv2.accumulateWeighted(gray.astype(np.float64), accumulator, 0.2, mask=still)
+    assert new.dtype == np.float64
+    np.testing.assert_allclose(new, accumulator, atol=1e-9)
+
+
+def test_running_average_step_agrees_with_the_streaming_model():
+    frames, _ = _moving_square_frames(n=8, color=False)
+    model = d.RunningAverage(alpha=0.1, thresh=20, selective=True)
+    model.update(frames[0])
+    background = frames[0].astype(np.float64)
+    for frame in frames[1:]:
+        mask, background = d.running_average_step(background, frame, 0.1, 20, selective=True)
+        np.testing.assert_array_equal(mask, model.update(frame))
+        np.testing.assert_allclose(background, model.background, atol=1e-3)
+
+
+def test_running_average_step_validates():
+    with pytest.raises(TypeError, match="background must be a float array"):
+        d.running_average_step(np.zeros((3, 3), np.uint8), np.zeros((3, 3), np.uint8))
+    with pytest.raises(ValueError, match="alpha"):
+        d.running_average_step(np.zeros((3, 3)), np.zeros((3, 3), np.uint8), alpha=0)
+
+
+def test_annotate_motion_equals_the_notes_loop_and_draws_on_copies():
+    frames, _ = _moving_square_frames(n=6, step=12, color=True)
+    pristine = [f.copy() for f in frames]
+    results = d.annotate_motion(iter(frames), thresh=30, min_area=20)  # a one-pass stream
+    theirs = _notes_loop(pristine, thresh=30, min_area=20)
+    assert len(results) == len(frames) - 1
+    for k, ((boxes, picture), (_, notes_boxes)) in enumerate(zip(results, theirs), start=1):
+        assert boxes == notes_boxes
+        np.testing.assert_array_equal(frames[k], pristine[k])  # drawn on a copy
+        drawn = np.any(picture != pristine[k], axis=2)
+        x, y, w, h = boxes[0]
+        assert drawn[y, x] and drawn[y + h - 1, x + w - 1] and not drawn[y + h // 2, x + w // 2]
+        assert tuple(picture[y, x]) == (0, 255, 0)

@@ -47,6 +47,9 @@ __all__ = [
     "threshold_mask",
     "motion_boxes",
     "clean_mask",
+    "three_frame_mask",
+    "running_average_step",
+    "annotate_motion",
     "FrameDifference",
     "ThreeFrameDifference",
     "RunningAverage",
@@ -182,6 +185,122 @@ def clean_mask(mask: np.ndarray, *, open_size: int = 0, close_size: int = 0) -> 
     if close_size:
         out = cv2.morphologyEx(out, cv2.MORPH_CLOSE, np.ones((close_size, close_size), np.uint8))
     return out
+
+
+def three_frame_mask(gray0: np.ndarray, gray1: np.ndarray, gray2: np.ndarray, thresh: float = 30) -> np.ndarray:
+    r"""Three-frame differencing [2]_: the motion mask of the middle frame.
+
+    .. math::
+
+        M_1 = \big[\,|I_1 - I_0| > T\,\big] \;\wedge\; \big[\,|I_2 - I_1| > T\,\big]
+
+    Each two-frame mask holds the object at frame 1 and a ghost (where it was at frame 0, or
+    where it will be at frame 2); only the object at frame 1 is in both.
+
+    Parameters
+    ----------
+    gray0, gray1, gray2 : ndarray (H, W) uint8
+        Three consecutive gray frames of one shape.
+    thresh : float
+        The threshold T of both differences.
+
+    Returns
+    -------
+    ndarray (H, W) uint8
+        255 where both differences exceed ``thresh``, 0 elsewhere.
+    """
+    before = threshold_mask(frame_difference(gray0, gray1), thresh)
+    after = threshold_mask(frame_difference(gray1, gray2), thresh)
+    return np.minimum(before, after)
+
+
+def running_average_step(background: np.ndarray, gray: np.ndarray, alpha: float = 0.05, thresh: float = 10,
+                         selective: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    r"""One step of a running-average background: the frame's mask, then the updated background.
+
+    .. math::
+
+        M_k = \big[\,|I_k - B_{k-1}| > T\,\big], \qquad
+        B_k = (1 - \alpha)\, B_{k-1} + \alpha\, I_k
+
+    The mask compares the frame with the background *before* the update. With ``selective``
+    the update is made only where ``M_k = 0`` (the still pixels); moving pixels keep their
+    old background, so that moving objects do not smear into it.
+
+    Parameters
+    ----------
+    background : ndarray (H, W) float
+        The background :math:`B_{k-1}`.
+    gray : ndarray (H, W)
+        The frame :math:`I_k` (uint8 or float), of the background's shape.
+    alpha : float
+        The learning rate, in (0, 1].
+    thresh : float
+        The threshold T on :math:`|I_k - B_{k-1}|`.
+    selective : bool
+        Update only the pixels where no motion was detected.
+
+    Returns
+    -------
+    mask : ndarray (H, W) uint8
+        0/255, :math:`M_k`.
+    background : ndarray (H, W) float64
+        A new array, :math:`B_k`; the input is not modified.
+    """
+    background = as_image(background, "background", ndim=(2,))
+    if background.dtype.kind != "f":
+        raise TypeError(f"background must be a float array, got dtype {background.dtype}")
+    gray = as_image(gray, "gray", ndim=(2,))
+    same_shape(background, gray, "background", "gray")
+    alpha = check_number(alpha, "alpha", low=0, high=1, low_inclusive=False)
+    frame = gray.astype(np.float64)
+    old = background.astype(np.float64)
+    mask = threshold_mask(np.abs(frame - old), thresh)
+    new = (1 - alpha) * old + alpha * frame
+    if selective:
+        new = np.where(mask == 0, new, old)
+    return mask, new
+
+
+def annotate_motion(frames: Iterable[np.ndarray], thresh: float = 30, min_area: float = 100, blur: int = 0,
+                    close_size: int = 0) -> list[tuple[list, np.ndarray]]:
+    """The notes' surveillance loop, fixed: boxes and an annotated copy of every frame after the first.
+
+    Each frame (BGR) is converted to gray with ``cv2.COLOR_BGR2GRAY``, optionally blurred
+    (Gaussian, ``blur`` x ``blur``), and compared with the previous one: difference,
+    threshold, closing, boxes (:func:`detect_motion` with the default model). The boxes are
+    drawn in green on a *copy* of the frame: drawn into the frame itself, they would come back
+    as motion in the next difference. The stream is read once, to its end.
+
+    Parameters
+    ----------
+    frames : iterable of ndarray (H, W, 3) uint8
+        Any iterable of BGR frames, read once (a list, a generator, a
+        :class:`motionlab.data.VideoReader`).
+    thresh, min_area, blur, close_size
+        See :func:`detect_motion`.
+
+    Returns
+    -------
+    list of (boxes, picture)
+        One pair per frame after the first: the frame's boxes (as :func:`motion_boxes`) and a
+        new BGR image, the frame with the boxes drawn. The input frames are not modified.
+    """
+    results = []
+    previous = []
+
+    def remembered(stream):
+        for frame in stream:
+            previous[:] = [frame]
+            yield frame
+
+    for result in detect_motion(remembered(frames), thresh=thresh, min_area=min_area, blur=blur,
+                                close_size=close_size):
+        picture = previous[0].copy()
+        for x, y, w, h in result.boxes:
+            cv2.rectangle(picture, (x, y), (x + w - 1, y + h - 1), (0, 255, 0), 2)
+        results.append((result.boxes, picture))
+    return results
 
 
 # --------------------------------------------------------------------------- background models
