@@ -3,6 +3,8 @@ of typical wrong implementations is rejected with the hint that explains it."""
 
 from __future__ import annotations
 
+import itertools
+
 import cv2
 import numpy as np
 import pytest
@@ -271,3 +273,369 @@ def test_clean_mask_rejects_the_reference_and_in_place_work():
 
     with pytest.raises(AssertionError, match=r"modif"):
         checks.clean_mask(in_place)
+
+
+def _cm_kernel(kernel):
+    def wrong(mask, open_size=0, close_size=0):
+        out = mask.copy()
+        for operation, size in ((cv2.MORPH_OPEN, open_size), (cv2.MORPH_CLOSE, close_size)):
+            if size:
+                out = cv2.morphologyEx(out, operation, kernel(size))
+        return out
+    return wrong
+
+
+def cm_open_dilating_first(mask, open_size=0, close_size=0):
+    out = mask.copy()
+    if open_size:
+        square = np.ones((open_size, open_size), np.uint8)
+        out = cv2.erode(cv2.dilate(out, square), square)
+    if close_size:
+        out = cv2.morphologyEx(out, cv2.MORPH_CLOSE, np.ones((close_size, close_size), np.uint8))
+    return out
+
+
+def cm_close_eroding_first(mask, open_size=0, close_size=0):
+    out = mask.copy()
+    if open_size:
+        out = cv2.morphologyEx(out, cv2.MORPH_OPEN, np.ones((open_size, open_size), np.uint8))
+    if close_size:
+        square = np.ones((close_size, close_size), np.uint8)
+        out = cv2.dilate(cv2.erode(out, square), square)
+    return out
+
+
+CM_WRONG_ISSUE_14 = {
+    "opening and closing swapped": (_cm_steps(cv2.MORPH_CLOSE, cv2.MORPH_OPEN),
+                                    r"opening acts as a closing: MORPH_CLOSE in place of MORPH_OPEN"),
+    "opening written dilate-then-erode": (cm_open_dilating_first, r"opening acts as a closing.*dilation before"),
+    "closing written erode-then-dilate": (cm_close_eroding_first, r"closing acts as an opening.*erosion before"),
+    "elliptical element": (_cm_kernel(lambda k: cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))),
+                           r"not a full square \(an ellipse or a cross"),
+    "cross element": (_cm_kernel(lambda k: cv2.getStructuringElement(cv2.MORPH_CROSS, (k, k))),
+                      r"not a full square"),
+    "(size, size) as the kernel": (_cm_kernel(lambda k: (k, k)), r"pair \(size, size\) where the kernel belongs"),
+}
+
+
+@pytest.mark.parametrize("name", CM_WRONG_ISSUE_14)
+def test_clean_mask_names_the_morphology_mistakes(name):
+    wrong, hint = CM_WRONG_ISSUE_14[name]
+    with pytest.raises(AssertionError, match=hint):
+        checks.clean_mask(wrong)
+
+
+def test_clean_mask_swapped_on_both_steps_is_named_when_the_single_steps_pass():
+    def swapped_only_when_both(mask, open_size=0, close_size=0):
+        if open_size and close_size:
+            return _cm_steps(cv2.MORPH_CLOSE, cv2.MORPH_OPEN)(mask, open_size, close_size)
+        return cm_correct(mask, open_size, close_size)
+
+    with pytest.raises(AssertionError, match=r"opening and closing are swapped"):
+        checks.clean_mask(swapped_only_when_both)
+
+
+def test_clean_mask_passes_a_rect_structuring_element(capsys):
+    checks.clean_mask(_cm_kernel(lambda k: cv2.getStructuringElement(cv2.MORPH_RECT, (k, k))))
+    assert capsys.readouterr().out == "clean_mask: 7 cases passed\n"
+
+
+# --------------------------------------------------------------------------- motion_boxes: components
+
+def mb_components(mask, min_area=100):
+    count, _, stats, _ = cv2.connectedComponentsWithStats(mask)
+    return [tuple(int(v) for v in stats[i, :4]) for i in range(1, count) if stats[i, 4] > min_area]
+
+
+def test_motion_boxes_explains_why_connected_components_are_not_contours():
+    with pytest.raises(AssertionError, match=r"(?s)ring with a blob inside its hole.*connected components.*"
+                                             r"inside the hole of\s+another one gets a box of its own"):
+        checks.motion_boxes(mb_components)
+
+
+# --------------------------------------------------------------------------- three_frame_mask
+
+def tf_with_earlier_exercises(gray0, gray1, gray2, thresh=30):
+    """Built on the student's frame_difference and threshold_mask (the check's stand-ins)."""
+    before = threshold_mask(frame_difference(gray0, gray1), thresh)  # noqa: F821
+    after = threshold_mask(frame_difference(gray1, gray2), thresh)  # noqa: F821
+    return before & after
+
+
+def tf_opencv(gray0, gray1, gray2, thresh=30):
+    both = np.minimum(cv2.absdiff(gray0, gray1), cv2.absdiff(gray1, gray2))
+    return np.where(both > thresh, 255, 0).astype(np.uint8)
+
+
+def _tf(combine):
+    def three_frame_mask(gray0, gray1, gray2, thresh=30):
+        d = [np.abs(b.astype(np.int16) - a).astype(np.uint8) for a, b in ((gray0, gray1), (gray1, gray2), (gray0, gray2))]
+        return combine(*d, thresh)
+    return three_frame_mask
+
+
+def _mask(d, t):
+    return np.where(d > t, 255, 0).astype(np.uint8)
+
+
+TF_WRONG = {
+    "OR of the masks": (_tf(lambda a, b, c, t: _mask(a, t) | _mask(b, t)), r"union \(OR\).*ghosts"),
+    "gray0 against gray2": (_tf(lambda a, b, c, t: _mask(a, t) & _mask(c, t)), r"compared gray0 with gray2"),
+    "only the outer difference": (_tf(lambda a, b, c, t: _mask(c, t)), r"compared gray0 with gray2"),
+    "one two-frame mask": (_tf(lambda a, b, c, t: _mask(b, t)), r"one two-frame mask only"),
+    "mean of the differences": (_tf(lambda a, b, c, t: _mask((a.astype(float) + b) / 2, t)), r"sum or the mean"),
+    "product of the masks": (_tf(lambda a, b, c, t: _mask(a, t) * _mask(b, t)), r"255 \* 255 = 1"),
+    "0/1 logical_and": (_tf(lambda a, b, c, t: np.logical_and(a > t, b > t).astype(np.uint8)), r"holds 0 and 1"),
+    "bool mask": (_tf(lambda a, b, c, t: (a > t) & (b > t)), r"holds 0 and 1"),
+}
+
+
+def test_three_frame_mask_passes_correct_implementations(capsys):
+    assert checks.three_frame_mask(tf_with_earlier_exercises) == 7
+    assert capsys.readouterr().out == "three_frame_mask: 7 cases passed\n"
+    checks.three_frame_mask(tf_opencv)
+    assert capsys.readouterr().out == "three_frame_mask: 7 cases passed\n"
+
+
+@pytest.mark.parametrize("name", TF_WRONG)
+def test_three_frame_mask_rejects(name):
+    wrong, hint = TF_WRONG[name]
+    with pytest.raises(AssertionError, match=hint):
+        checks.three_frame_mask(wrong)
+
+
+def test_three_frame_mask_is_not_blamed_for_a_wrong_frame_difference(capsys):
+    namespace = {"np": np, "frame_difference": lambda a, b: b - a}  # the student's wraparound bug
+    exec(
+        "def three_frame_mask(gray0, gray1, gray2, thresh=30):\n"
+        "    m1 = threshold_mask(frame_difference(gray0, gray1), thresh)\n"
+        "    return np.minimum(m1, threshold_mask(frame_difference(gray1, gray2), thresh))\n", namespace)
+    namespace["threshold_mask"] = lambda d, thresh=30: None  # unfinished
+    checks.three_frame_mask(namespace["three_frame_mask"])
+    assert capsys.readouterr().out == "three_frame_mask: 7 cases passed\n"
+
+
+def test_three_frame_mask_rejects_the_reference_model():
+    from motionlab import differencing
+
+    with pytest.raises(AssertionError, match=r"calls motionlab\.differencing\.three_frame_mask"):
+        checks.three_frame_mask(lambda g0, g1, g2, thresh=30: differencing.three_frame_mask(g0, g1, g2, thresh))
+
+
+# --------------------------------------------------------------------------- running_average_step
+
+def ra_where(background, gray, alpha=0.05, thresh=10, selective=False):
+    mask = threshold_mask(np.abs(gray - background), thresh)  # noqa: F821 - the check's stand-in
+    blended = (1 - alpha) * background + alpha * gray
+    return mask, np.where((mask == 0) | (not selective), blended, background)
+
+
+def ra_indexing(background, gray, alpha=0.05, thresh=10, selective=False):
+    frame = gray.astype(np.float64)
+    mask = np.zeros(gray.shape, np.uint8)
+    mask[np.abs(frame - background) > thresh] = 255
+    new = background.astype(np.float64)  # a copy
+    update = mask == 0 if selective else np.ones(gray.shape, bool)
+    new[update] += alpha * (frame[update] - new[update])
+    return mask, new
+
+
+def _ra(weights="right", where="right", compare_with="old", cast=None, swap=False):
+    def running_average_step(background, gray, alpha=0.05, thresh=10, selective=False):
+        frame = gray.astype(np.float64)
+        moved = (1 - alpha) * background + alpha * frame if weights == "right" else alpha * background + (1 - alpha) * frame
+        against = background if compare_with == "old" else moved
+        mask = np.where(np.abs(frame - against) > thresh, 255, 0).astype(np.uint8)
+        update = {"right": (mask == 0) | (not selective), "everywhere": np.ones(mask.shape, bool),
+                  "moving": mask > 0, "always selective": mask == 0}[where]
+        new = np.where(update, moved, background)
+        if cast:
+            new = new.astype(cast)
+        return (new, mask) if swap else (mask, new)
+    return running_average_step
+
+
+def ra_in_place(background, gray, alpha=0.05, thresh=10, selective=False):
+    mask, new = ra_indexing(background, gray, alpha, thresh, selective)
+    background[...] = new
+    return mask, background
+
+
+RA_WRONG = {
+    "weights swapped": (_ra(weights="swapped"), r"weights are swapped"),
+    "selective ignored": (_ra(where="everywhere"), r"with selective=True only the still pixels"),
+    "always selective": (_ra(where="always selective"), r"whatever the selective argument"),
+    "moving pixels updated": (_ra(where="moving"), r"you updated the moving pixels"),
+    "compared after the update": (_ra(compare_with="new"), r"after its update"),
+    "uint8 background": (_ra(cast=np.uint8), r"background is uint8"),
+    "results swapped": (_ra(swap=True), r"wrong order: return \(mask, background\)"),
+    "background modified in place": (ra_in_place, r"modified its argument 1, `background`"),
+    "cv2.accumulateWeighted": (lambda b, g, alpha=0.05, thresh=10, selective=False:
+                               (ra_indexing(b, g, alpha, thresh, selective)[0],
+                                cv2.accumulateWeighted(g.astype(np.float64), b.copy(), alpha)),
+                               r"calls cv2\.accumulateWeighted"),
+}
+
+
+def test_running_average_step_passes_correct_implementations(capsys):
+    assert checks.running_average_step(ra_where) == 7
+    assert capsys.readouterr().out == "running_average_step: 7 cases passed\n"
+    checks.running_average_step(ra_indexing)
+    assert capsys.readouterr().out == "running_average_step: 7 cases passed\n"
+
+
+@pytest.mark.parametrize("name", RA_WRONG)
+def test_running_average_step_rejects(name):
+    wrong, hint = RA_WRONG[name]
+    with pytest.raises(AssertionError, match=hint):
+        checks.running_average_step(wrong)
+
+
+# --------------------------------------------------------------------------- annotate_motion
+
+def am_for_loop(frames, thresh=30, min_area=100, blur=0, close_size=0):
+    """The notes' loop fixed, built on the earlier exercises (the check's stand-ins)."""
+    results, previous = [], None
+    for frame in frames:
+        gray = cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
+        if blur:
+            gray = cv2.GaussianBlur(gray, (blur, blur), 0)
+        if previous is not None:
+            mask = clean_mask(threshold_mask(frame_difference(previous, gray), thresh),  # noqa: F821
+                              close_size=close_size)
+            boxes = motion_boxes(mask, min_area)  # noqa: F821
+            picture = frame.copy()
+            for x, y, w, h in boxes:
+                cv2.rectangle(picture, (x, y), (x + w, y + h), (0, 255, 0), 2)
+            results.append((boxes, picture))
+        previous = gray
+    return results
+
+
+def am_next_none(frames, thresh=30, min_area=100, blur=0, close_size=0):
+    """Another route: next(frames, None), OpenCV for every step, viz.draw_boxes for the copy."""
+    from motionlab import viz
+
+    frames = iter(frames)
+    first = next(frames, None)
+
+    def gray_of(frame):
+        gray = cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
+        return cv2.GaussianBlur(gray, (blur, blur), 0) if blur else gray
+
+    out, previous = [], None if first is None else gray_of(first)
+    while previous is not None:
+        frame = next(frames, None)
+        if frame is None:
+            break
+        gray = gray_of(frame)
+        mask = cv2.threshold(cv2.absdiff(previous, gray), thresh, 255, cv2.THRESH_BINARY)[1]
+        if close_size:
+            mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, np.ones((close_size, close_size), np.uint8))
+        contours = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)[-2]
+        boxes = [cv2.boundingRect(c) for c in contours if cv2.contourArea(c) > min_area]
+        out.append((boxes, viz.draw_boxes(frame, boxes, thickness=1)))
+        previous = gray
+    return out
+
+
+def am_notes_drawing_on_frame2(frames, thresh=30, min_area=100, blur=0, close_size=0):
+    frames = iter(frames)
+    frame1, out = next(frames, None), []
+    for frame2 in frames:
+        diff = cv2.absdiff(cv2.cvtColor(frame1, cv2.COLOR_BGR2GRAY), cv2.cvtColor(frame2, cv2.COLOR_BGR2GRAY))
+        mask = cv2.threshold(diff, thresh, 255, cv2.THRESH_BINARY)[1]
+        boxes = motion_boxes(mask, min_area)  # noqa: F821
+        for x, y, w, h in boxes:
+            cv2.rectangle(frame2, (x, y), (x + w, y + h), (0, 255, 0), 2)
+        out.append((boxes, frame2))
+        frame1 = frame2
+    return out
+
+
+def viz_draw_boxes(frame, boxes):
+    from motionlab import viz
+
+    return viz.draw_boxes(frame, boxes)
+
+
+def _frames_undrawn(frames, *options):
+    frames = list(frames)
+    return [(boxes, frame.copy()) for (boxes, _), frame in zip(_am_pairs(frames, *options), frames[1:])]
+
+
+def am_next_first(frames, thresh=30, min_area=100, blur=0, close_size=0):
+    """Right, except that next() on an empty stream raises StopIteration."""
+    frames = iter(frames)
+    first = next(frames)
+    return am_next_none(itertools.chain([first], frames), thresh, min_area, blur, close_size)
+
+
+def _am_edit(edit):
+    def annotate_motion(frames, thresh=30, min_area=100, blur=0, close_size=0):
+        return edit(frames, thresh, min_area, blur, close_size)
+    return annotate_motion
+
+
+def _am_pairs(frames, thresh, min_area, blur, close_size, *, first=False, disjoint=False, use_blur=True,
+              include_first=False):
+    frames = list(frames)
+    grays = [cv2.cvtColor(f, cv2.COLOR_BGR2GRAY) for f in frames]
+    if blur and use_blur:
+        grays = [cv2.GaussianBlur(g, (blur, blur), 0) for g in grays]
+    pairs = [(0 if first else k - 1, k) for k in range(1, len(grays), 2 if disjoint else 1)]
+    out = [([], frames[0].copy())] if include_first and frames else []
+    for a, b in pairs:
+        mask = cv2.threshold(cv2.absdiff(grays[a], grays[b]), thresh, 255, cv2.THRESH_BINARY)[1]
+        if close_size:
+            mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, np.ones((close_size, close_size), np.uint8))
+        contours = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)[-2]
+        boxes = [cv2.boundingRect(c) for c in contours if cv2.contourArea(c) > min_area]
+        picture = frames[b].copy()
+        for x, y, w, h in boxes:
+            cv2.rectangle(picture, (x, y), (x + w - 1, y + h - 1), (0, 255, 0), 1)
+        out.append((boxes, picture))
+    return out
+
+
+AM_WRONG = {
+    "the notes' loop, drawing on frame2": (am_notes_drawing_on_frame2, r"drew into a frame of the stream.*frame\.copy"),
+    "next() on an empty stream": (am_next_first, r"(?s)empty stream.*next\(\) found no frame left"),
+    "indexing the stream": (lambda frames, *a, **k: am_for_loop([frames[0]]), r"no len\(\) and no indexing"),
+    "len() of the stream": (lambda frames, *a, **k: am_for_loop(frames) if len(frames) else [],
+                            r"no len\(\) and no indexing"),
+    "a result for the first frame": (_am_edit(lambda f, *o: _am_pairs(f, *o, include_first=True)),
+                                     r"a result for the first frame too"),
+    "the last frame dropped": (_am_edit(lambda f, *o: _am_pairs(f, *o)[:-1]), r"the last frame counts too"),
+    "always against the first frame": (_am_edit(lambda f, *o: _am_pairs(f, *o, first=True)),
+                                       r"compared with the first one"),
+    "frames read two at a time": (_am_edit(lambda f, *o: _am_pairs(f, *o, disjoint=True)), r"two at a time"),
+    "blur ignored": (_am_edit(lambda f, *o: _am_pairs(f, *o, use_blur=False)), r"blur argument was not applied"),
+    "boxes not drawn": (_am_edit(_frames_undrawn), r"shows none of the"),
+    "the reference": (lambda frames, *a, **k: __import__("motionlab").differencing.annotate_motion(frames, *a, **k),
+                      r"calls motionlab\.differencing\.annotate_motion"),
+}
+
+
+def test_annotate_motion_passes_correct_implementations(capsys):
+    assert checks.annotate_motion(am_for_loop) == 6
+    assert capsys.readouterr().out == "annotate_motion: 6 cases passed\n"
+    checks.annotate_motion(am_next_none)
+    assert capsys.readouterr().out == "annotate_motion: 6 cases passed\n"
+
+
+@pytest.mark.parametrize("name", AM_WRONG)
+def test_annotate_motion_rejects(name):
+    wrong, hint = AM_WRONG[name]
+    with pytest.raises(AssertionError, match=hint):
+        checks.annotate_motion(wrong)
+
+
+def test_annotate_motion_names_an_unfinished_earlier_exercise():
+    namespace = {}
+    exec("def annotate_motion(frames, thresh=30, min_area=100, blur=0, close_size=0):\n"
+         "    return [([], helper(f)) for f in frames]\n"
+         "def helper(frame):\n"
+         "    raise NotImplementedError()\n", namespace)
+    with pytest.raises(AssertionError, match=r"your annotate_motion calls helper"):
+        checks.annotate_motion(namespace["annotate_motion"])

@@ -1,5 +1,5 @@
 """Checks for unit 1, differential motion: ``frame_difference``, ``threshold_mask``, ``clean_mask``,
-``motion_boxes``.
+``motion_boxes``, ``three_frame_mask``, ``running_average_step`` and ``annotate_motion``.
 
 What each exercise may use:
 
@@ -11,7 +11,14 @@ What each exercise may use:
   are what it teaches); only the reference module is refused.
 - ``motion_boxes`` composes OpenCV's contour functions, as the notes do:
   ``cv2.findContours``, ``cv2.contourArea`` and ``cv2.boundingRect`` are allowed (they are what
-  it teaches); only the reference module ``motionlab.differencing`` is refused.
+  it teaches); only the reference module ``motionlab.differencing`` is refused. A solution built
+  on connected components (``cv2.connectedComponentsWithStats``) answers another question (a
+  blob inside another's hole gets a box of its own; the area is a pixel count): the check says so.
+- ``three_frame_mask``, ``running_average_step`` and ``annotate_motion`` build on the earlier
+  exercises: while they are checked, the student's ``frame_difference``, ``threshold_mask``,
+  ``clean_mask`` and ``motion_boxes`` are the course's references (``stand_ins``), so a mistake
+  in an earlier exercise is reported by that exercise's check. Each refuses the reference of
+  what it writes (and ``cv2.accumulateWeighted`` for the running average).
 
 The boxes are compared as a set: any order is accepted (the reference returns them in
 reading order, sorted by y then x).
@@ -21,9 +28,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._core import Case, compare_arrays, run_check
+import functools
 
-__all__ = ["frame_difference", "threshold_mask", "clean_mask", "motion_boxes"]
+from ._core import Case, _with_stand_ins, compare_arrays, run_check
+
+__all__ = ["frame_difference", "threshold_mask", "clean_mask", "motion_boxes", "three_frame_mask",
+           "running_average_step", "annotate_motion"]
 
 _REFERENCE = "motionlab.differencing"
 
@@ -303,6 +313,30 @@ def _hint_mb_internal(actual, expected, case):
     return None
 
 
+def _components(mask, min_area):
+    """The boxes of 8-connected components with more than min_area pixels (or all of them)."""
+    import cv2
+
+    count, _, stats, _ = cv2.connectedComponentsWithStats((mask > 0).astype(np.uint8), connectivity=8)
+    rows = stats[1:count]
+    boxes = [tuple(int(v) for v in row[:4]) for row in rows]
+    kept = [tuple(int(v) for v in row[:4]) for row in rows if row[4] > min_area]
+    return sorted(kept), sorted(boxes)
+
+
+def _hint_mb_components(actual, expected, case):
+    got = _normalise_boxes(actual)
+    if isinstance(got, str):
+        return None
+    if got in _components(case.args[0], _min_area_of(case)):
+        return ("your boxes are those of connected components (cv2.connectedComponentsWithStats or "
+                "scipy.ndimage.label), which answer another question: a blob lying inside the hole of "
+                "another one gets a box of its own, and a component's area is its pixel count. The exercise "
+                "asks for the outer contours (cv2.RETR_EXTERNAL: everything inside an outer border belongs to "
+                "that one object, as the inside of a hollow moving object does) and their cv2.contourArea.")
+    return None
+
+
 def _hint_mb_min_area_ignored(actual, expected, case):
     got = _normalise_boxes(actual)
     if isinstance(got, str):
@@ -380,7 +414,8 @@ def motion_boxes(student):
     return run_check("motion_boxes", student, _reference("motion_boxes"), cases,
                      compare=_compare_boxes,
                      hints=[_hint_mb_corners, _hint_mb_swapped, _hint_mb_off_by_one, _hint_mb_internal,
-                            _hint_mb_ge, _hint_mb_pixels, _hint_mb_min_area_ignored, _hint_mb_fixed_min_area],
+                            _hint_mb_ge, _hint_mb_pixels, _hint_mb_min_area_ignored, _hint_mb_fixed_min_area,
+                            _hint_mb_components],
                      forbidden=[_REFERENCE])
 
 
@@ -400,6 +435,53 @@ def _morph(mask, operations) -> np.ndarray:
         if size:
             out = cv2.morphologyEx(out, codes[operation], np.ones((size, size), np.uint8))
     return out
+
+
+def _morph_with(mask, operations, kernel) -> np.ndarray:
+    """Like :func:`_morph`, with ``kernel(size)`` as each step's structuring element."""
+    import cv2
+
+    codes = {"open": cv2.MORPH_OPEN, "close": cv2.MORPH_CLOSE}
+    out = mask.copy()
+    for operation, size in operations:
+        if size:
+            out = cv2.morphologyEx(out, codes[operation], kernel(size))
+    return out
+
+
+def _hint_cm_swapped(actual, expected, case):
+    opened, closed = _sizes(case)
+    mask = case.args[0]
+    if not _values_equal(actual, _morph(mask, [("close", opened), ("open", closed)])):
+        return None
+    if opened and closed:
+        return ("opening and closing are swapped: open_size is the side of the opening (MORPH_OPEN: an "
+                "erosion, then a dilation), which removes specks; close_size is the side of the closing "
+                "(MORPH_CLOSE: a dilation, then an erosion), which fills holes and gaps.")
+    if opened:
+        return ("your opening acts as a closing: MORPH_CLOSE in place of MORPH_OPEN, or a dilation before "
+                "the erosion. An opening erodes first (the specks vanish), then dilates (what survived grows "
+                "back); it is the step that open_size sets.")
+    return ("your closing acts as an opening: MORPH_OPEN in place of MORPH_CLOSE, or an erosion before "
+            "the dilation. A closing dilates first (holes and gaps fill), then erodes (the objects shrink "
+            "back); it is the step that close_size sets.")
+
+
+def _hint_cm_kernel(actual, expected, case):
+    import cv2
+
+    mask = case.args[0]
+    steps = [("open", _sizes(case)[0]), ("close", _sizes(case)[1])]
+    for shape in (cv2.MORPH_ELLIPSE, cv2.MORPH_CROSS):
+        if _values_equal(actual, _morph_with(mask, steps, lambda k: cv2.getStructuringElement(shape, (k, k)))):
+            return ("your structuring element is not a full square (an ellipse or a cross, whose corners are "
+                    "0): the exercise uses a size x size square of ones (np.ones((size, size), np.uint8), or "
+                    "cv2.MORPH_RECT).")
+    if _values_equal(actual, _morph_with(mask, steps, lambda k: (k, k))):
+        return ("you passed the pair (size, size) where the kernel belongs: OpenCV reads it as a 2x1 array "
+                "holding two numbers, a structuring element of 2 pixels. The kernel is the square itself, "
+                "an array of ones: np.ones((size, size), np.uint8).")
+    return None
 
 
 def _hint_cm_order(actual, expected, case):
@@ -478,6 +560,453 @@ def clean_mask(student):
         Case("both sizes 0: the mask unchanged", (noisy,)),
     ]
     return run_check("clean_mask", student, _reference("clean_mask"), cases, compare=compare_arrays(),
-                     hints=[_hint_cm_zero_one, _hint_tm_dtype, _hint_cm_order, _hint_cm_half, _hint_cm_zero_size,
+                     hints=[_hint_cm_zero_one, _hint_tm_dtype, _hint_cm_zero_size, _hint_cm_swapped, _hint_cm_order,
+                            _hint_cm_kernel, _hint_cm_half,
                             _hint_cm_scipy_border],
                      forbidden=[_REFERENCE])
+
+
+# --------------------------------------------------------------------------- the stand-ins
+
+def _stand_ins(*names):
+    """The course's references for the earlier exercises a later one calls by name."""
+    return {name: _reference(name) for name in names}
+
+
+# --------------------------------------------------------------------------- three_frame_mask
+
+def _two_masks(case):
+    ref_fd, ref_tm = _reference("frame_difference"), _reference("threshold_mask")
+    g0, g1, g2 = case.args[:3]
+    t = case.kwargs.get("thresh", case.args[3] if len(case.args) > 3 else 30)
+    diffs = ref_fd(g0, g1), ref_fd(g1, g2), ref_fd(g0, g2)
+    return [ref_tm(d, t) for d in diffs], diffs, t
+
+
+def _hint_3f_union(actual, expected, case):
+    (m01, m12, _), _, _ = _two_masks(case)
+    if _values_equal(actual, np.maximum(m01, m12)):
+        return ("your mask is the union (OR) of the two masks: it keeps both ghosts, where the object was "
+                "at frame 0 and where it will be at frame 2. Keep a pixel only when BOTH differences "
+                "exceed thresh (AND).")
+    return None
+
+
+def _hint_3f_outer(actual, expected, case):
+    (m01, m12, m02), _, _ = _two_masks(case)
+    if any(_values_equal(actual, c) for c in (np.minimum(m01, m02), np.minimum(m02, m12), m02)):
+        return ("you compared gray0 with gray2: the two differences are gray1 - gray0 and gray2 - gray1, "
+                "both with the middle frame, whose mask this is.")
+    return None
+
+
+def _hint_3f_one(actual, expected, case):
+    (m01, m12, _), _, _ = _two_masks(case)
+    if _values_equal(actual, m01) or _values_equal(actual, m12):
+        return ("your mask is one two-frame mask only; three-frame differencing combines |gray1 - gray0| "
+                "and |gray2 - gray1| (AND).")
+    return None
+
+
+def _hint_3f_mean(actual, expected, case):
+    _, (d01, d12, _), t = _two_masks(case)
+    mean = (d01.astype(np.float64) + d12) / 2
+    if _values_equal(actual, 255 * (mean > t)) or _values_equal(actual, 255 * (d01.astype(np.int64) + d12 > t)):
+        return ("you thresholded the sum or the mean of the two differences: a large change in one of them "
+                "(a ghost) is then enough. Threshold each difference, then keep the pixels where both are "
+                "motion.")
+    return None
+
+
+def _hint_3f_zero_one(actual, expected, case):
+    (m01, m12, _), _, _ = _two_masks(case)
+    both = (m01 > 0) & (m12 > 0)
+    if isinstance(actual, np.ndarray) and np.any(both) and _values_equal(actual, both):
+        return ("your mask holds 0 and 1 (or False and True); a mask holds 255 for motion. Multiplying two "
+                "0/255 masks on uint8 gives 255 * 255 = 1 (it wraps around), and np.logical_and gives "
+                "True/False: combine the masks with np.minimum or &, or turn True into 255.")
+    return None
+
+
+def three_frame_mask(student):
+    """Check ``three_frame_mask(gray0, gray1, gray2, thresh=30)`` (the middle frame's AND mask)."""
+    rng = np.random.default_rng(5)
+    texture = rng.integers(40, 90, (40, 56), dtype=np.uint8)
+    square = []
+    for x in (4, 20, 36):  # a bright 10x12 square, 16 px per frame: no overlap
+        frame = texture.copy()
+        frame[14:24, x:x + 12] = 230
+        square.append(frame)
+    appears = [texture.copy(), texture.copy(), square[2]]
+    small = [rng.integers(0, 256, (4, 5), dtype=np.uint8) for _ in range(3)]
+    at = [np.array([[0, 0, 0]], np.uint8), np.array([[30, 31, 31]], np.uint8), np.array([[0, 0, 61]], np.uint8)]
+    extremes = [np.array([[0, 255]], np.uint8), np.array([[255, 0]], np.uint8), np.array([[0, 255]], np.uint8)]
+    cases = [
+        Case("a random 4x5 triple, thresh=50", tuple(small), {"thresh": 50}),
+        Case("a square moving 16 px per frame (default thresh)", tuple(square)),
+        Case("the square at the middle frame, thresh=20 by position", (*square, 20)),
+        Case("an object that appears only in gray2 (nothing moved at gray1)", tuple(appears)),
+        Case("differences of exactly 30 and 31, thresh=30", tuple(at), {"thresh": 30}),
+        Case("uint8 extremes 0 and 255", tuple(extremes)),
+        Case("a non-square 7x3 triple, thresh=10", tuple(rng.integers(0, 40, (7, 3), dtype=np.uint8)
+                                                          for _ in range(3)), {"thresh": 10}),
+    ]
+    return run_check("three_frame_mask", student, _reference("three_frame_mask"), cases, compare=compare_arrays(),
+                     hints=[_hint_3f_zero_one, _hint_3f_union, _hint_3f_outer, _hint_3f_one,
+                            _hint_3f_mean, _hint_tm_dtype],
+                     forbidden=[f"{_REFERENCE}.three_frame_mask", f"{_REFERENCE}.ThreeFrameDifference",
+                                f"{_REFERENCE}.detect_motion"],
+                     stand_ins=_stand_ins("frame_difference", "threshold_mask"))
+
+
+# --------------------------------------------------------------------------- running_average_step
+
+def _ra_parameters(case):
+    names = ("background", "gray", "alpha", "thresh", "selective")
+    values = dict(zip(names, case.args))
+    values.update(case.kwargs)
+    return (values["background"].astype(np.float64), values["gray"].astype(np.float64),
+            values.get("alpha", 0.05), values.get("thresh", 10), values.get("selective", False))
+
+
+def _ra_variant(case, *, weights="right", where="right", compare_with="old"):
+    """(mask, background) of a typical wrong running-average step."""
+    old, frame, alpha, thresh, selective = _ra_parameters(case)
+    moved = (1 - alpha) * old + alpha * frame if weights == "right" else alpha * old + (1 - alpha) * frame
+    reference_for_mask = old if compare_with == "old" else (1 - alpha) * old + alpha * frame
+    mask = np.where(np.abs(frame - reference_for_mask) > thresh, 255, 0).astype(np.uint8)
+    if where == "right":
+        update = (mask == 0) if selective else np.ones(mask.shape, bool)
+    elif where == "everywhere":
+        update = np.ones(mask.shape, bool)
+    elif where == "moving":
+        update = mask > 0
+    else:  # "always selective"
+        update = mask == 0
+    return mask, np.where(update, moved, old)
+
+
+def _ra_pair(actual):
+    if isinstance(actual, (tuple, list)) and len(actual) == 2 and all(isinstance(a, np.ndarray) for a in actual):
+        return actual
+    return None
+
+
+def _ra_matches(actual, variant) -> bool:
+    pair = _ra_pair(actual)
+    return pair is not None and _values_equal(pair[0], variant[0]) and pair[1].shape == variant[1].shape and bool(
+        np.allclose(pair[1].astype(np.float64), variant[1], atol=1e-6))
+
+
+def _hint_ra_order(actual, expected, case):
+    pair = _ra_pair(actual)
+    if pair is not None and pair[0].dtype.kind == "f" and pair[1].dtype == np.uint8:
+        return "the two results come back in the wrong order: return (mask, background), the mask first."
+    return None
+
+
+def _hint_ra_weights(actual, expected, case):
+    if _ra_matches(actual, _ra_variant(case, weights="swapped")):
+        return ("the weights are swapped: B_k = (1 - alpha) B_{k-1} + alpha I_k keeps most of the old "
+                "background; alpha, small, is the share of the new frame.")
+    return None
+
+
+def _hint_ra_selective(actual, expected, case):
+    _, _, _, _, selective = _ra_parameters(case)
+    if selective and _ra_matches(actual, _ra_variant(case, where="everywhere")):
+        return ("with selective=True only the still pixels (mask 0) are updated; you updated every pixel, "
+                "so the moving objects smear into the background.")
+    if not selective and _ra_matches(actual, _ra_variant(case, where="always selective")):
+        return ("with selective=False every pixel is updated; you kept the moving pixels' old background "
+                "whatever the selective argument.")
+    if _ra_matches(actual, _ra_variant(case, where="moving")):
+        return ("you updated the moving pixels (mask 255) and kept the still ones: the selective update is "
+                "the other way round, the background learns only where nothing moves.")
+    return None
+
+
+def _hint_ra_updated_first(actual, expected, case):
+    if _ra_matches(actual, _ra_variant(case, compare_with="new")):
+        return ("your mask compares the frame with the background after its update: compare I_k with "
+                "B_{k-1} first (that is the mask), then update the background.")
+    return None
+
+
+def _hint_ra_integer(actual, expected, case):
+    pair = _ra_pair(actual)
+    if pair is not None and pair[1].dtype.kind in "ui":
+        return (f"your background is {pair[1].dtype}: a running average is a float image. In integers the "
+                f"small steps alpha (I - B) are rounded away, and on uint8 I - B wraps around; compute in "
+                f"float64.")
+    return None
+
+
+def _compare_ra(actual, expected, case):
+    pair = _ra_pair(actual)
+    if pair is None:
+        return f"expected a pair (mask, background) of arrays, got {_describe(actual)}"
+    problem = compare_arrays()(pair[0], expected[0], case)
+    if problem:
+        return f"mask: {problem}"
+    problem = compare_arrays(atol=1e-6)(pair[1], expected[1], case)
+    return f"background: {problem}" if problem else None
+
+
+def _describe(value):
+    from ._core import describe
+
+    return describe(value)
+
+
+def running_average_step(student):
+    """Check ``running_average_step(background, gray, alpha=0.05, thresh=10, selective=False)``."""
+    rng = np.random.default_rng(6)
+    flat = np.full((12, 16), 80.0)
+    with_square = np.full((12, 16), 86, np.uint8)  # still pixels 6 above the background: they learn
+    with_square[3:8, 4:10] = 200
+    noisy = rng.uniform(60, 120, (20, 30))
+    frame = np.clip(noisy + rng.normal(0, 6, noisy.shape), 0, 255).astype(np.uint8)
+    frame[5:12, 8:20] = 230
+    exact = np.array([[100.0, 100.0, 100.0]])
+    cases = [
+        Case("a random 3x4 pair, alpha=0.5, thresh=10", (rng.uniform(0, 255, (3, 4)),
+                                                         rng.integers(0, 256, (3, 4), dtype=np.uint8)),
+             {"alpha": 0.5, "thresh": 10}),
+        Case("a square over a flat background, alpha=0.25, thresh=30", (flat, with_square),
+             {"alpha": 0.25, "thresh": 30}),
+        Case("the same, selective=True", (flat, with_square), {"alpha": 0.25, "thresh": 30, "selective": True}),
+        Case("a noisy 20x30 frame with an object, the defaults", (noisy, frame)),
+        Case("the same, selective=True by position (alpha 0.05, thresh 10)", (noisy, frame, 0.05, 10, True)),
+        Case("alpha=1: the background becomes the frame", (noisy, frame), {"alpha": 1.0, "thresh": 10}),
+        Case("differences of 9, 10 and 11 with thresh=10, selective=True",
+             (exact, np.array([[109, 110, 111]], np.uint8)), {"alpha": 0.5, "thresh": 10, "selective": True}),
+    ]
+    return run_check("running_average_step", student, _reference("running_average_step"), cases,
+                     compare=_compare_ra,
+                     hints=[_hint_ra_order, _hint_ra_integer, _hint_ra_weights, _hint_ra_selective,
+                            _hint_ra_updated_first],
+                     forbidden=["cv2.accumulateWeighted", f"{_REFERENCE}.running_average_step",
+                                f"{_REFERENCE}.RunningAverage"],
+                     stand_ins=_stand_ins("threshold_mask"))
+
+
+# --------------------------------------------------------------------------- annotate_motion
+
+class _Stream:
+    """Frames as a video gives them: read once, in order, with no len() and no indexing.
+
+    Iterating returns the stream itself (like a generator or a file), and each frame comes
+    read-only, so that drawing into it fails at once instead of changing the caller's video.
+    """
+
+    def __init__(self, frames):
+        self._frames = [np.array(f) for f in frames]
+        self._next = 0
+
+    def __iter__(self):
+        return self
+
+    def __next__(self):
+        if self._next >= len(self._frames):
+            raise StopIteration
+        frame = self._frames[self._next].view()
+        frame.flags.writeable = False
+        self._next += 1
+        return frame
+
+    def __repr__(self):
+        return f"a stream of {len(self._frames)} frames"
+
+
+def _stream_frames(case):
+    return case.args[0]._frames
+
+
+def _am_parameters(case):
+    names = ("frames", "thresh", "min_area", "blur", "close_size")
+    values = dict(zip(names, case.args))
+    values.update(case.kwargs)
+    return {key: values[key] for key in names[1:] if key in values}
+
+
+def _am_boxes(frames, *, pairs="consecutive", blur_used=True, include_first=False, **options):
+    """Boxes per frame of a typical wrong loop, with the references doing each step."""
+    import cv2
+
+    ref = {name: _reference(name) for name in ("frame_difference", "threshold_mask", "clean_mask", "motion_boxes")}
+    thresh, min_area = options.get("thresh", 30), options.get("min_area", 100)
+    blur, close_size = options.get("blur", 0), options.get("close_size", 0)
+    grays = [cv2.cvtColor(f, cv2.COLOR_BGR2GRAY) for f in frames]
+    if blur and blur_used:
+        grays = [cv2.GaussianBlur(g, (blur, blur), 0) for g in grays]
+    if pairs == "consecutive":
+        index_pairs = [(k - 1, k) for k in range(1, len(grays))]
+    elif pairs == "first":
+        index_pairs = [(0, k) for k in range(1, len(grays))]
+    else:  # "disjoint": (0, 1), (2, 3), ...
+        index_pairs = [(k - 1, k) for k in range(1, len(grays), 2)]
+    out = [[]] if include_first and grays else []
+    for a, b in index_pairs:
+        mask = ref["clean_mask"](ref["threshold_mask"](ref["frame_difference"](grays[a], grays[b]), thresh),
+                                 close_size=close_size)
+        out.append(sorted(ref["motion_boxes"](mask, min_area)))
+    return out
+
+
+def _am_results(actual):
+    if not isinstance(actual, (list, tuple)):
+        return None
+    return actual
+
+
+def _am_box_lists(actual):
+    results = _am_results(actual)
+    if results is None:
+        return None
+    boxes = []
+    for item in results:
+        if not isinstance(item, (tuple, list)) or len(item) != 2:
+            return None
+        got = _normalise_boxes(item[0])
+        if isinstance(got, str):
+            return None
+        boxes.append(got)
+    return boxes
+
+
+def _compare_am(actual, expected, case):
+    results = _am_results(actual)
+    if results is None:
+        return f"expected a list of (boxes, picture) pairs, got {_describe(actual)}"
+    frames = _stream_frames(case)
+    if len(results) != len(expected):
+        return (f"the stream has {len(frames)} frames, so {len(expected)} result(s) are expected (one per frame "
+                f"after the first), got {len(results)}")
+    for k, (item, (want_boxes, _)) in enumerate(zip(results, expected), start=1):
+        if not isinstance(item, (tuple, list)) or len(item) != 2:
+            return f"result {k - 1} is {_describe(item)}; each result is a pair (boxes, picture)"
+        boxes, picture = item
+        problem = _compare_boxes(boxes, want_boxes, case)
+        if problem:
+            return f"frame {k} (result {k - 1}): {problem}"
+        frame = frames[k]
+        if not isinstance(picture, np.ndarray) or picture.shape != frame.shape or picture.dtype != np.uint8:
+            return (f"frame {k}: the picture must be the frame with its boxes drawn, an array of shape "
+                    f"{frame.shape} and dtype uint8; got {_describe(picture)}")
+        changed = np.any(picture != frame, axis=2)
+        near = np.zeros(changed.shape, bool)
+        for x, y, w, h in want_boxes:
+            near[max(y - 4, 0):y + h + 4, max(x - 4, 0):x + w + 4] = True
+        if np.any(changed & ~near):
+            y, x = (int(v) for v in np.argwhere(changed & ~near)[0])
+            return (f"frame {k}: the picture differs from the frame at (x={x}, y={y}), far from every box; draw "
+                    f"only the boxes, on a copy of the frame")
+        if want_boxes and not np.any(changed):
+            return f"frame {k}: the picture shows none of the {len(want_boxes)} box(es); draw them on it"
+    return None
+
+
+def _hint_am_first(actual, expected, case):
+    boxes = _am_box_lists(actual)
+    frames, options = _stream_frames(case), _am_parameters(case)
+    if boxes is None or len(frames) < 3:
+        return None
+    if boxes == _am_boxes(frames, pairs="first", **options):
+        return ("every frame was compared with the first one: after each turn the current frame becomes "
+                "the previous one (the notes' frame1 = frame2).")
+    if boxes == _am_boxes(frames, pairs="disjoint", **options):
+        return ("you read the frames two at a time, (0, 1), (2, 3), ...: each frame is compared with the one "
+                "just before it, so every frame but the first is both the new frame and, next turn, the "
+                "previous one.")
+    return None
+
+
+def _hint_am_count(actual, expected, case):
+    results = _am_results(actual)
+    if results is None:
+        return None
+    frames = _stream_frames(case)
+    if len(results) == len(frames) and frames:
+        return ("you returned a result for the first frame too: it has no previous frame, so the results "
+                "start at the second frame.")
+    if len(results) == len(expected) - 1 and len(expected) > 0:
+        return ("one result is missing: the last frame counts too. Loop until the stream ends (a for loop "
+                "over the frames), not one frame less.")
+    return None
+
+
+def _hint_am_blur(actual, expected, case):
+    boxes = _am_box_lists(actual)
+    options = _am_parameters(case)
+    if boxes is None or not options.get("blur"):
+        return None
+    if boxes == _am_boxes(_stream_frames(case), blur_used=False, **options):
+        return "the blur argument was not applied: blur each gray frame (Gaussian, blur x blur) before differencing."
+    return None
+
+
+def _stream_errors(student):
+    """``student`` with the stream's typical errors explained (the rest pass through)."""
+
+    @functools.wraps(student)
+    def call(*args, **kwargs):
+        __tracebackhide__ = True  # noqa: F841
+        try:
+            return student(*args, **kwargs)
+        except StopIteration:
+            raise StopIteration(
+                "next() found no frame left. A stream can end at any time, even before its first frame (an "
+                "empty or unreadable video): loop with `for frame in frames`, or use next(frames, None) and "
+                "test for None.") from None
+        except TypeError as error:
+            if "subscriptable" in str(error) or "len()" in str(error):
+                raise TypeError(
+                    f"{error}. frames is a stream, as a video is: it can be read once, in order, with a for "
+                    f"loop; it has no len() and no indexing. Keep the previous frame in a variable.") from None
+            raise
+        except Exception as error:  # noqa: BLE001 - cv2.error is not a ValueError
+            if "read-only" in str(error) or "readonly" in str(error):
+                raise ValueError(
+                    "you drew into a frame of the stream (the frames come read-only here to show it). In "
+                    "the notes' loop, frame2 becomes frame1, so boxes drawn into it come back as motion in the "
+                    "next difference, and the caller's video changes. Draw on a copy: picture = frame.copy().") from None
+            raise
+
+    return call
+
+
+def annotate_motion(student):
+    """Check ``annotate_motion(frames, thresh=30, min_area=100, blur=0, close_size=0)``, the fixed loop."""
+    import cv2
+
+    rng = np.random.default_rng(8)
+    texture = rng.integers(40, 90, (40, 56), dtype=np.uint8)
+    moving = []
+    for k in range(5):
+        frame = texture.copy()
+        frame[12:24, 3 + 10 * k:3 + 10 * k + 10] = 220
+        moving.append(cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR))
+    noisy = [np.clip(f.astype(np.int16) + rng.normal(0, 4, f.shape).astype(np.int16), 0, 255).astype(np.uint8)
+             for f in moving]
+    still = [moving[0].copy() for _ in range(3)]
+
+    def case(label, frames, *args, **kwargs):
+        return Case(label, (_Stream(frames), *args), kwargs)
+
+    cases = [
+        case("a square moving 10 px per frame, 5 frames, min_area=20", moving, min_area=20),
+        case("two frames only", moving[:2], thresh=30, min_area=20),
+        case("a still video: no motion", still),
+        case("noisy frames, blur=5, close_size=7, thresh=15 by position", noisy, 15, 20, 5, 7),
+        case("a single frame: nothing to compare", moving[:1]),
+        case("an empty stream (a video with no frames)", []),
+    ]
+    watched = student
+    if callable(student):
+        watched = _stream_errors(_with_stand_ins(student, _stand_ins("frame_difference", "threshold_mask",
+                                                                     "clean_mask", "motion_boxes")))
+    return run_check("annotate_motion", watched, _reference("annotate_motion"), cases, compare=_compare_am,
+                     hints=[_hint_am_count, _hint_am_first, _hint_am_blur],
+                     forbidden=[f"{_REFERENCE}.annotate_motion", f"{_REFERENCE}.detect_motion",
+                                f"{_REFERENCE}.FrameDifference"])
