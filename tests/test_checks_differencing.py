@@ -639,3 +639,95 @@ def test_annotate_motion_names_an_unfinished_earlier_exercise():
          "    raise NotImplementedError()\n", namespace)
     with pytest.raises(AssertionError, match=r"your annotate_motion calls helper"):
         checks.annotate_motion(namespace["annotate_motion"])
+
+
+# --------------------------------------------------------------------------- detection_counts
+
+def _iou(a, b):
+    w = min(a[0] + a[2], b[0] + b[2]) - max(a[0], b[0])
+    h = min(a[1] + a[3], b[1] + b[3]) - max(a[1], b[1])
+    inter = max(w, 0) * max(h, 0)
+    return inter / (a[2] * a[3] + b[2] * b[3] - inter)
+
+
+def dc_greedy(detected, true_boxes, iou_threshold=0.5):
+    pairs = sorted(((_iou(d, t), i, j) for i, d in enumerate(detected) for j, t in enumerate(true_boxes)), reverse=True)
+    used_d, used_t = set(), set()
+    for value, i, j in pairs:
+        if value >= iou_threshold and i not in used_d and j not in used_t:
+            used_d.add(i)
+            used_t.add(j)
+    return len(used_d), len(detected) - len(used_d), len(true_boxes) - len(used_d)
+
+
+def dc_hungarian(detected, true_boxes, iou_threshold=0.5):
+    """Another route: the optimal assignment (SciPy), then the threshold."""
+    from scipy.optimize import linear_sum_assignment
+
+    if not len(detected) or not len(true_boxes):
+        return 0, len(detected), len(true_boxes)
+    iou = np.array([[_iou(d, t) for t in true_boxes] for d in detected])
+    rows, cols = linear_sum_assignment(iou, maximize=True)
+    tp = int(np.sum(iou[rows, cols] >= iou_threshold))
+    return tp, len(detected) - tp, len(true_boxes) - tp
+
+
+def _dc_wrong(iou=_iou, keep=lambda v, t: v >= t, one_to_one=True, finish=lambda tp, fp, fn: (tp, fp, fn)):
+    def detection_counts(detected, true_boxes, iou_threshold=0.5):
+        pairs = sorted(((iou(d, t), i, j) for i, d in enumerate(detected) for j, t in enumerate(true_boxes)),
+                       reverse=True)
+        used_d, used_t = set(), set()
+        for value, i, j in pairs:
+            if keep(value, iou_threshold) and i not in used_d and (j not in used_t or not one_to_one):
+                used_d.add(i)
+                used_t.add(j)
+        tp = len(used_d)
+        return finish(tp, len(detected) - tp, max(len(true_boxes) - tp, 0))
+    return detection_counts
+
+
+def _iou_unclipped(a, b):
+    w = min(a[0] + a[2], b[0] + b[2]) - max(a[0], b[0])
+    h = min(a[1] + a[3], b[1] + b[3]) - max(a[1], b[1])
+    return w * h / (a[2] * a[3] + b[2] * b[3] - w * h)
+
+
+def _iou_no_minus(a, b):
+    w = min(a[0] + a[2], b[0] + b[2]) - max(a[0], b[0])
+    h = min(a[1] + a[3], b[1] + b[3]) - max(a[1], b[1])
+    return max(w, 0) * max(h, 0) / (a[2] * a[3] + b[2] * b[3])
+
+
+def _iou_inclusive(a, b):
+    w = min(a[0] + a[2] - 1, b[0] + b[2] - 1) - max(a[0], b[0])
+    h = min(a[1] + a[3] - 1, b[1] + b[3] - 1) - max(a[1], b[1])
+    inter = max(w, 0) * max(h, 0)
+    return inter / (a[2] * a[3] + b[2] * b[3] - inter)
+
+
+DC_WRONG = {
+    "not one to one": (_dc_wrong(one_to_one=False), r"matched by two detections: matching is one to one"),
+    "overlap not clipped": (_dc_wrong(iou=_iou_unclipped), r"Clip each overlap length at 0"),
+    "union without the intersection": (_dc_wrong(iou=_iou_no_minus), r"counts the intersection twice"),
+    "inclusive corners": (_dc_wrong(iou=_iou_inclusive), r"one pixel too short"),
+    "> in place of >=": (_dc_wrong(keep=lambda v, t: v > t), r"exactly iou_threshold was not counted"),
+    "fp and fn swapped": (_dc_wrong(finish=lambda tp, fp, fn: (tp, fn, fp)), r"fp and fn are swapped"),
+    "rates": (_dc_wrong(finish=lambda tp, fp, fn: (tp / max(tp + fp, 1), tp / max(tp + fn, 1), 0)),
+              r"return the counts"),
+    "the library": (lambda d, t, iou_threshold=0.5: __import__("motionlab").differencing.detection_counts(d, t),
+                    r"calls motionlab\.differencing\.detection_counts"),
+}
+
+
+def test_detection_counts_passes_greedy_and_optimal_matching(capsys):
+    assert checks.detection_counts(dc_greedy) == 10
+    assert capsys.readouterr().out == "detection_counts: 10 cases passed\n"
+    checks.detection_counts(dc_hungarian)
+    assert capsys.readouterr().out == "detection_counts: 10 cases passed\n"
+
+
+@pytest.mark.parametrize("name", DC_WRONG)
+def test_detection_counts_rejects(name):
+    wrong, hint = DC_WRONG[name]
+    with pytest.raises(AssertionError, match=hint):
+        checks.detection_counts(wrong)

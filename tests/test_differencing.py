@@ -582,3 +582,24 @@ def test_annotate_motion_equals_the_notes_loop_and_draws_on_copies():
         x, y, w, h = boxes[0]
         assert drawn[y, x] and drawn[y + h - 1, x + w - 1] and not drawn[y + h // 2, x + w // 2]
         assert tuple(picture[y, x]) == (0, 255, 0)
+
+
+def test_detection_counts_by_hand():
+    truth = [(0, 0, 10, 10), (20, 0, 10, 10), (40, 40, 5, 5)]
+    detected = [(0, 0, 10, 10),      # exact: a match
+                (1, 0, 10, 10),      # the same object again: IoU 9/11, but the truth box is taken
+                (25, 0, 10, 10),     # IoU 50/150 = 1/3 with (20, 0, 10, 10): below 0.5
+                (100, 100, 3, 3)]    # nothing there
+    assert d.detection_counts(detected, truth) == (1, 3, 2)
+    assert d.detection_counts(detected, truth, iou_threshold=0.3) == (2, 2, 1)
+    assert d.detection_counts([], truth) == (0, 0, 3) and d.detection_counts(detected, []) == (0, 4, 0)
+    # (0, 0, 10, 5) inside (0, 0, 10, 10): IoU 50 / 100 = 0.5 exactly, and the threshold is inclusive
+    assert d.detection_counts([(0, 0, 10, 5)], [(0, 0, 10, 10)]) == (1, 0, 0)
+
+
+def test_detection_counts_sum_to_score_detections_on_a_scene():
+    frames, truth = _moving_square_frames(n=8, step=12, color=False)
+    found = {r.index: r.boxes for r in d.detect_motion(frames, thresh=30, min_area=0)}
+    counts = np.sum([d.detection_counts(found[k], truth[k]) for k in found], axis=0)
+    score = d.score_detections(found, truth, method="greedy")
+    assert tuple(counts) == (score.tp, score.fp, score.fn) and score.tp > 0 and score.fp > 0

@@ -59,6 +59,7 @@ __all__ = [
     "box_iou",
     "iou_matrix",
     "match_boxes",
+    "detection_counts",
     "DetectionScore",
     "score_detections",
     "box_centers",
@@ -633,6 +634,31 @@ def match_boxes(predicted, truth, *, iou_threshold: float = 0.5, method: str = "
                 used_cols.add(j)
                 pairs.append((int(i), int(j)))
     return sorted((i, j, float(iou[i, j])) for i, j in pairs if iou[i, j] >= iou_threshold)
+
+
+def detection_counts(detected, true_boxes, iou_threshold: float = 0.5) -> tuple[int, int, int]:
+    """True positives, false positives and false negatives of one frame's boxes, matched greedily.
+
+    Pairs are taken in decreasing IoU order while both boxes are free and the IoU is at least
+    ``iou_threshold`` (:func:`match_boxes` with ``method="greedy"``): each detection matches
+    at most one true box, and each true box at most one detection.
+
+    Parameters
+    ----------
+    detected, true_boxes : sequence of (x, y, w, h)
+        The frame's detections and its true boxes.
+    iou_threshold : float
+        The smallest IoU of a match (inclusive).
+
+    Returns
+    -------
+    (tp, fp, fn) : tuple of int
+        Matched detections, unmatched detections, unmatched true boxes.
+    """
+    n_detected = len(_as_boxes(detected, "detected"))
+    n_true = len(_as_boxes(true_boxes, "true_boxes"))
+    tp = len(match_boxes(detected, true_boxes, iou_threshold=iou_threshold, method="greedy"))
+    return tp, n_detected - tp, n_true - tp
 
 
 @dataclass(frozen=True)

@@ -33,7 +33,7 @@ import functools
 from ._core import Case, _with_stand_ins, compare_arrays, run_check
 
 __all__ = ["frame_difference", "threshold_mask", "clean_mask", "motion_boxes", "three_frame_mask",
-           "running_average_step", "annotate_motion"]
+           "running_average_step", "annotate_motion", "detection_counts"]
 
 _REFERENCE = "motionlab.differencing"
 
@@ -1010,3 +1010,114 @@ def annotate_motion(student):
                      hints=[_hint_am_count, _hint_am_first, _hint_am_blur],
                      forbidden=[f"{_REFERENCE}.annotate_motion", f"{_REFERENCE}.detect_motion",
                                 f"{_REFERENCE}.FrameDifference"])
+
+
+# --------------------------------------------------------------------------- detection_counts
+
+def _dc_iou(a, b, *, inclusive=False, clip=True, subtract=True):
+    """The IoU of two boxes, computed right or with a typical mistake."""
+    extra = -1 if inclusive else 0
+    w = min(a[0] + a[2] + extra, b[0] + b[2] + extra) - max(a[0], b[0])
+    h = min(a[1] + a[3] + extra, b[1] + b[3] + extra) - max(a[1], b[1])
+    inter = max(w, 0) * max(h, 0) if clip else w * h
+    union = a[2] * a[3] + b[2] * b[3] - (inter if subtract else 0)
+    return inter / union if union > 0 else 0.0
+
+
+def _dc_variant(case, *, rule=">=", one_to_one=True, **iou_options):
+    detected, truth = case.args[0], case.args[1]
+    threshold = case.kwargs.get("iou_threshold", case.args[2] if len(case.args) > 2 else 0.5)
+    pairs = sorted(((_dc_iou(d, t, **iou_options), i, j) for i, d in enumerate(detected) for j, t in enumerate(truth)),
+                   reverse=True)
+    keep = (lambda v: v >= threshold) if rule == ">=" else (lambda v: v > threshold)
+    if one_to_one:
+        used_d, used_t = set(), set()
+        for value, i, j in pairs:
+            if keep(value) and i not in used_d and j not in used_t:
+                used_d.add(i)
+                used_t.add(j)
+        tp = len(used_d)
+        return tp, len(detected) - tp, len(truth) - tp
+    tp = len({i for value, i, _ in pairs if keep(value)})
+    return tp, len(detected) - tp, max(len(truth) - tp, 0)
+
+
+def _dc_counts(actual):
+    if isinstance(actual, (tuple, list)) and len(actual) == 3:
+        return tuple(actual)
+    return None
+
+
+def _compare_dc(actual, expected, case):
+    got = _dc_counts(actual)
+    if got is None:
+        return f"expected a tuple (tp, fp, fn) of three ints, got {_describe(actual)}"
+    if not all(isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_)) for v in got):
+        return f"expected three ints (tp, fp, fn), got {got!r}: counts are whole numbers"
+    if tuple(int(v) for v in got) != tuple(expected):
+        return f"expected (tp, fp, fn) = {tuple(expected)}, got {tuple(int(v) for v in got)}"
+    return None
+
+
+def _dc_hint(mistake, message):
+    def hint(actual, expected, case):
+        got = _dc_counts(actual)
+        if got is not None and tuple(got) == _dc_variant(case, **mistake) and tuple(got) != tuple(expected):
+            return message
+        return None
+    return hint
+
+
+# In this order: at the case where each mistake first fails, the ones after it may give the same counts.
+_DC_HINTS = [
+    _dc_hint({"one_to_one": False}, "a true box was matched by two detections: matching is one to one. Once a "
+             "true box (or a detection) is in a pair, it is taken; take the pairs in decreasing IoU order."),
+    _dc_hint({"clip": False}, "two boxes that do not overlap at all got an IoU above 0: when both overlap "
+             "lengths are negative their product is positive. Clip each overlap length at 0 first."),
+    _dc_hint({"rule": ">"}, "a pair whose IoU is exactly iou_threshold was not counted: the PASCAL rule is "
+             "IoU >= 0.5 (inclusive)."),
+    _dc_hint({"inclusive": True}, "your overlap is one pixel too short: a box (x, y, w, h) covers the columns "
+             "x .. x + w - 1, so the overlap of [x1, x1 + w1) and [x2, x2 + w2) is min(x1 + w1, x2 + w2) - "
+             "max(x1, x2), without a -1."),
+    _dc_hint({"subtract": False}, "your union is |A| + |B|, which counts the intersection twice: "
+             "|A u B| = |A| + |B| - |A n B|."),
+]
+
+
+def _hint_dc_swapped(actual, expected, case):
+    got = _dc_counts(actual)
+    if got is not None and tuple(got) == (expected[0], expected[2], expected[1]) and expected[1] != expected[2]:
+        return ("fp and fn are swapped: a false positive is a detection that matches nothing, a false negative "
+                "a true box that no detection matches.")
+    return None
+
+
+def _hint_dc_rates(actual, expected, case):
+    got = _dc_counts(actual)
+    if got is not None and any(isinstance(v, float) for v in got) and all(0 <= v <= 1 for v in got):
+        return "return the counts (tp, fp, fn), not rates: precision and recall are computed from them afterwards."
+    return None
+
+
+def detection_counts(student):
+    """Check ``detection_counts(detected, true_boxes, iou_threshold=0.5) -> (tp, fp, fn)``."""
+    truth = [(10, 10, 20, 20), (50, 10, 10, 30), (80, 60, 12, 12)]
+    cases = [
+        Case("one exact detection of one true box", ([(10, 10, 20, 20)], [(10, 10, 20, 20)])),
+        Case("a detection one pixel wider than the true box: IoU 400/420", ([(10, 10, 21, 20)], truth)),
+        Case("no detection, three true boxes", ([], truth)),
+        Case("two detections, no true box", ([(0, 0, 5, 5), (9, 9, 3, 3)], [])),
+        Case("two detections of the same true box", ([(10, 10, 20, 20), (12, 10, 20, 20)], truth)),
+        Case("diagonal neighbours 3 px apart, iou_threshold=0.01", ([(0, 0, 10, 10)], [(13, 13, 10, 10)]),
+             {"iou_threshold": 0.01}),
+        Case("a detection shifted by 5 px: IoU 300/500, iou_threshold=0.55", ([(15, 10, 20, 20)], truth),
+             {"iou_threshold": 0.55}),
+        Case("a detection half as tall inside a true box: IoU exactly 0.5", ([(10, 10, 20, 10)], truth)),
+        Case("boxes that touch (no shared pixel), iou_threshold=0.01", ([(30, 10, 20, 20)], truth), {"iou_threshold": 0.01}),
+        Case("a mixed frame, iou_threshold=0.3 by position",
+             ([(50, 12, 10, 26), (79, 61, 12, 12), (10, 30, 20, 20), (200, 5, 8, 8)], truth, 0.3)),
+    ]
+    return run_check("detection_counts", student, _reference("detection_counts"), cases, compare=_compare_dc,
+                     hints=[_hint_dc_rates, _hint_dc_swapped, *_DC_HINTS],
+                     forbidden=[f"{_REFERENCE}.detection_counts", f"{_REFERENCE}.match_boxes",
+                                f"{_REFERENCE}.score_detections", f"{_REFERENCE}.iou_matrix", f"{_REFERENCE}.box_iou"])
