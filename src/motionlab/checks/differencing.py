@@ -30,7 +30,7 @@ import numpy as np
 
 import functools
 
-from ._core import Case, _with_stand_ins, compare_arrays, run_check
+from ._core import Case, _with_stand_ins, compare_arrays, describe, run_check
 
 __all__ = ["frame_difference", "threshold_mask", "clean_mask", "motion_boxes", "three_frame_mask",
            "running_average_step", "annotate_motion", "detection_counts"]
@@ -745,18 +745,12 @@ def _hint_ra_integer(actual, expected, case):
 def _compare_ra(actual, expected, case):
     pair = _ra_pair(actual)
     if pair is None:
-        return f"expected a pair (mask, background) of arrays, got {_describe(actual)}"
+        return f"expected a pair (mask, background) of arrays, got {describe(actual)}"
     problem = compare_arrays()(pair[0], expected[0], case)
     if problem:
         return f"mask: {problem}"
     problem = compare_arrays(atol=1e-6)(pair[1], expected[1], case)
     return f"background: {problem}" if problem else None
-
-
-def _describe(value):
-    from ._core import describe
-
-    return describe(value)
 
 
 def running_average_step(student):
@@ -830,7 +824,7 @@ def _am_parameters(case):
     return {key: values[key] for key in names[1:] if key in values}
 
 
-def _am_boxes(frames, *, pairs="consecutive", blur_used=True, include_first=False, **options):
+def _am_boxes(frames, *, pairs="consecutive", blur_used=True, **options):
     """Boxes per frame of a typical wrong loop, with the references doing each step."""
     import cv2
 
@@ -846,7 +840,7 @@ def _am_boxes(frames, *, pairs="consecutive", blur_used=True, include_first=Fals
         index_pairs = [(0, k) for k in range(1, len(grays))]
     else:  # "disjoint": (0, 1), (2, 3), ...
         index_pairs = [(k - 1, k) for k in range(1, len(grays), 2)]
-    out = [[]] if include_first and grays else []
+    out = []
     for a, b in index_pairs:
         mask = ref["clean_mask"](ref["threshold_mask"](ref["frame_difference"](grays[a], grays[b]), thresh),
                                  close_size=close_size)
@@ -855,12 +849,11 @@ def _am_boxes(frames, *, pairs="consecutive", blur_used=True, include_first=Fals
 
 
 def _am_results(actual):
-    if not isinstance(actual, (list, tuple)):
-        return None
-    return actual
+    return actual if isinstance(actual, (list, tuple)) else None
 
 
 def _am_box_lists(actual):
+    """The boxes of each result, normalised, or None if the results are not (boxes, picture) pairs."""
     results = _am_results(actual)
     if results is None:
         return None
@@ -878,14 +871,14 @@ def _am_box_lists(actual):
 def _compare_am(actual, expected, case):
     results = _am_results(actual)
     if results is None:
-        return f"expected a list of (boxes, picture) pairs, got {_describe(actual)}"
+        return f"expected a list of (boxes, picture) pairs, got {describe(actual)}"
     frames = _stream_frames(case)
     if len(results) != len(expected):
         return (f"the stream has {len(frames)} frames, so {len(expected)} result(s) are expected (one per frame "
                 f"after the first), got {len(results)}")
     for k, (item, (want_boxes, _)) in enumerate(zip(results, expected), start=1):
         if not isinstance(item, (tuple, list)) or len(item) != 2:
-            return f"result {k - 1} is {_describe(item)}; each result is a pair (boxes, picture)"
+            return f"result {k - 1} is {describe(item)}; each result is a pair (boxes, picture)"
         boxes, picture = item
         problem = _compare_boxes(boxes, want_boxes, case)
         if problem:
@@ -893,7 +886,7 @@ def _compare_am(actual, expected, case):
         frame = frames[k]
         if not isinstance(picture, np.ndarray) or picture.shape != frame.shape or picture.dtype != np.uint8:
             return (f"frame {k}: the picture must be the frame with its boxes drawn, an array of shape "
-                    f"{frame.shape} and dtype uint8; got {_describe(picture)}")
+                    f"{frame.shape} and dtype uint8; got {describe(picture)}")
         changed = np.any(picture != frame, axis=2)
         near = np.zeros(changed.shape, bool)
         for x, y, w, h in want_boxes:
@@ -1051,7 +1044,7 @@ def _dc_counts(actual):
 def _compare_dc(actual, expected, case):
     got = _dc_counts(actual)
     if got is None:
-        return f"expected a tuple (tp, fp, fn) of three ints, got {_describe(actual)}"
+        return f"expected a tuple (tp, fp, fn) of three ints, got {describe(actual)}"
     if not all(isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_)) for v in got):
         return f"expected three ints (tp, fp, fn), got {got!r}: counts are whole numbers"
     if tuple(int(v) for v in got) != tuple(expected):
