@@ -32,7 +32,8 @@ def weighted_average(U, kernel=WEIGHTED, mode="edge"):
 
 def make_hs(*, power=2, kernel=WEIGHTED, it_sign=1.0, swap=False, fixed=None, off_by_one=0, mode="edge",
             first_frame_only=False, central=False, no_average=False, keep_uint8=False, crop=False,
-            sobel=False, gauss_seidel=False, residual_from_previous=False, plus_sign=False, rolled_frames=False):
+            sobel=False, gauss_seidel=False, residual_from_previous=False, plus_sign=False, rolled_frames=False,
+            forward=False, filter2d_default=False, sweep=False):
     """A Horn-Schunck implementation with (at most) one deliberate mistake."""
 
     def hs(I1, I2, alpha=5.0, num_iter=100):
@@ -62,6 +63,10 @@ def make_hs(*, power=2, kernel=WEIGHTED, it_sign=1.0, swap=False, fixed=None, of
             Ix = 0.25 * sum(r - e + g - d for e, r, d, g in zip(E, right, down, diag))
             Iy = 0.25 * sum(d - e + g - r for e, r, d, g in zip(E, right, down, diag))
             It = 0.25 * ((E[1] - E[0]) + (right[1] - right[0]) + (down[1] - down[0]) + (diag[1] - diag[0]))
+        elif forward:  # forward differences of I1, one per direction, and I2 - I1
+            a = np.pad(I1.astype(np.float64), ((0, 1), (0, 1)), mode="edge")
+            Ix, Iy = a[:-1, 1:] - a[:-1, :-1], a[1:, :-1] - a[:-1, :-1]
+            It = I2.astype(np.float64) - I1.astype(np.float64)
         elif first_frame_only:
             Ix, Iy, It = cube_derivatives(I1, I2)
             Ix2, Iy2, _ = cube_derivatives(I1, I1)
@@ -73,9 +78,26 @@ def make_hs(*, power=2, kernel=WEIGHTED, it_sign=1.0, swap=False, fixed=None, of
         U = np.zeros(I1.shape)
         V = np.zeros(I1.shape)
         count = fixed if fixed is not None else num_iter + off_by_one
+        if sweep:  # in place, pixel by pixel: each average sees the pixels already updated
+            H, W = U.shape
+            for _ in range(count):
+                for i in range(H):
+                    for j in range(W):
+                        def mean(F):
+                            return sum(kernel[dy + 1, dx + 1] * F[min(max(i + dy, 0), H - 1), min(max(j + dx, 0), W - 1)]
+                                       for dy in (-1, 0, 1) for dx in (-1, 0, 1))
+                        ub, vb = mean(U), mean(V)
+                        r = (Ix[i, j] * ub + Iy[i, j] * vb + It[i, j]) / D[i, j]
+                        U[i, j], V[i, j] = ub - Ix[i, j] * r, vb - Iy[i, j] * r
+            return U, V
         for _ in range(count):
-            Ub = U if no_average else weighted_average(U, kernel, mode)
-            Vb = V if no_average else weighted_average(V, kernel, mode)
+            if filter2d_default:
+                import cv2
+
+                Ub, Vb = (cv2.filter2D(F, -1, kernel) for F in (U, V))  # BORDER_REFLECT_101 by default
+            else:
+                Ub = U if no_average else weighted_average(U, kernel, mode)
+                Vb = V if no_average else weighted_average(V, kernel, mode)
             r = (Ix * (U if residual_from_previous else Ub) + Iy * (V if residual_from_previous else Vb) + It) / D
             sign = 1.0 if plus_sign else -1.0
             U_new = Ub + sign * Ix * r
@@ -91,10 +113,45 @@ def make_hs(*, power=2, kernel=WEIGHTED, it_sign=1.0, swap=False, fixed=None, of
 
 def test_correct_implementation_passes(capsys):
     assert checks.horn_schunck(make_hs()) == 10
-    assert "horn_schunck: 10 cases passed" in capsys.readouterr().out
+    assert capsys.readouterr().out == "horn_schunck: 10 cases passed\n"
 
 
-def test_a_loop_over_pixels_also_passes():
+def test_filter2d_with_the_replicated_border_passes(capsys):
+    import cv2
+
+    def hs_cv2(I1, I2, alpha=5.0, num_iter=100):
+        Ix, Iy, It = cube_derivatives(I1, I2)
+        D = alpha ** 2 + Ix ** 2 + Iy ** 2
+        U, V = np.zeros(Ix.shape), np.zeros(Ix.shape)
+        for _ in range(num_iter):
+            Ub, Vb = (cv2.filter2D(F, -1, WEIGHTED, borderType=cv2.BORDER_REPLICATE) for F in (U, V))
+            r = (Ix * Ub + Iy * Vb + It) / D
+            U, V = Ub - Ix * r, Vb - Iy * r
+        return U, V
+
+    assert checks.horn_schunck(hs_cv2) == 10
+    assert capsys.readouterr().out == "horn_schunck: 10 cases passed\n"
+
+
+def test_built_on_the_students_own_pieces_passes_with_the_course_standing_in(capsys):
+    """A horn_schunck that calls a broken hs_derivatives and hs_average is checked alone."""
+    namespace = {"np": np}
+    exec("def hs_derivatives(I1, I2):\n    return None\n"
+         "def hs_average(U):\n    raise ValueError('broken')\n"
+         "def horn_schunck(I1, I2, alpha=5.0, num_iter=100):\n"
+         "    Ix, Iy, It = hs_derivatives(I1, I2)\n"
+         "    D = alpha ** 2 + Ix ** 2 + Iy ** 2\n"
+         "    U = np.zeros(Ix.shape)\n    V = np.zeros(Ix.shape)\n"
+         "    for _ in range(num_iter):\n"
+         "        Ub, Vb = hs_average(U), hs_average(V)\n"
+         "        r = (Ix * Ub + Iy * Vb + It) / D\n"
+         "        U, V = Ub - Ix * r, Vb - Iy * r\n"
+         "    return U, V\n", namespace)
+    assert checks.horn_schunck(namespace["horn_schunck"]) == 10
+    assert capsys.readouterr().out == "horn_schunck: 10 cases passed\n"
+
+
+def test_a_loop_over_pixels_also_passes(capsys):
     """The check does not insist on vectorization: the paper's equations pixel by pixel pass too."""
 
     def hs_loops(I1, I2, alpha=5.0, num_iter=100):
@@ -115,6 +172,7 @@ def test_a_loop_over_pixels_also_passes():
         return U, V
 
     assert checks.horn_schunck(hs_loops) == 10
+    assert capsys.readouterr().out == "horn_schunck: 10 cases passed\n"
 
 
 WRONG = [
@@ -137,6 +195,10 @@ WRONG = [
     ("frames shifted with np.roll for the cube", make_hs(rolled_frames=True), r"last row and column.*wraps around"),
     ("np.roll border (wraps around)", make_hs(mode="wrap"), r"wraps around to the opposite side"),
     ("zero border", make_hs(mode="constant"), r"zeros outside the image"),
+    ("cv2.filter2D's default border", make_hs(filter2d_default=True), r"cv2.filter2D's default border"),
+    ("3x3 box including the centre", make_hs(kernel=np.ones((3, 3)) / 9), r"3x3 box mean, which includes the pixel"),
+    ("in-place pixel-by-pixel sweep", make_hs(sweep=True), r"in place, pixel by pixel.*Gauss-Seidel sweep"),
+    ("forward differences of I1", make_hs(forward=True), r"forward differences of I1"),
     ("no neighbourhood average", make_hs(no_average=True), r"starts from u and v themselves"),
     ("uint8 arithmetic", make_hs(keep_uint8=True), r"uint8.*wrap around"),
     ("no padding: one row and column short", make_hs(crop=True), r"one row and one column short"),
@@ -211,3 +273,453 @@ def test_float32_result_is_rejected_with_the_dtype():
 
     with pytest.raises(AssertionError, match="expected dtype float64"):
         checks.horn_schunck(single)
+
+
+# --------------------------------------------------------------------------- the pieces
+
+def make_derivatives(*, kind="cube", pad="edge", swap=False, it_sign=1.0, crop=False, keep_uint8=False):
+    """hs_derivatives with (at most) one deliberate mistake."""
+
+    def hs_derivatives(I1, I2):
+        if keep_uint8 and np.asarray(I1).dtype == np.uint8:  # integer sums and differences: they wrap around
+            pa, pb = np.pad(I1, ((0, 1), (0, 1)), mode="edge"), np.pad(I2, ((0, 1), (0, 1)), mode="edge")
+            s, d = pa + pb, pb - pa
+            return (0.25 * (s[:-1, 1:] - s[:-1, :-1] + s[1:, 1:] - s[1:, :-1]),
+                    0.25 * (s[1:, :-1] - s[:-1, :-1] + s[1:, 1:] - s[:-1, 1:]),
+                    0.25 * (d[:-1, :-1] + d[1:, :-1] + d[:-1, 1:] + d[1:, 1:]))
+        else:
+            a, b = np.asarray(I1, dtype=np.float64), np.asarray(I2, dtype=np.float64)
+        if kind == "central":
+            Iy, Ix = np.gradient(a.astype(np.float64))
+            result = Ix, Iy, b - a
+        else:
+            pa, pb = np.pad(a, ((0, 1), (0, 1)), mode=pad), np.pad(b, ((0, 1), (0, 1)), mode=pad)
+            if kind == "forward":
+                result = pa[:-1, 1:] - pa[:-1, :-1], pa[1:, :-1] - pa[:-1, :-1], b - a
+            else:
+                Ix, Iy, It = cube_derivatives(pa, pb) if pad != "edge" else cube_derivatives(a, b)
+                if pad != "edge":
+                    Ix, Iy, It = Ix[:-1, :-1], Iy[:-1, :-1], It[:-1, :-1]
+                if kind == "first":
+                    Ix, Iy, _ = cube_derivatives(a, a)
+                result = Ix, Iy, it_sign * It
+        Ix, Iy, It = result
+        if crop:
+            Ix, Iy, It = Ix[:-1, :-1], Iy[:-1, :-1], It[:-1, :-1]
+        return (Iy, Ix, It) if swap else (Ix, Iy, It)
+
+    return hs_derivatives
+
+
+def test_hs_derivatives_correct_implementations_pass(capsys):
+    def with_loops(I1, I2):
+        E = np.stack([np.asarray(I1, dtype=np.float64), np.asarray(I2, dtype=np.float64)])
+        K, H, W = E.shape
+
+        def at(k, i, j):
+            return E[k, min(i, H - 1), min(j, W - 1)]
+
+        out = np.zeros((3, H, W))
+        for i in range(H):
+            for j in range(W):
+                for k in (0, 1):
+                    out[0, i, j] += (at(k, i, j + 1) - at(k, i, j) + at(k, i + 1, j + 1) - at(k, i + 1, j)) / 4
+                    out[1, i, j] += (at(k, i + 1, j) - at(k, i, j) + at(k, i + 1, j + 1) - at(k, i, j + 1)) / 4
+                for di in (0, 1):
+                    for dj in (0, 1):
+                        out[2, i, j] += (at(1, i + di, j + dj) - at(0, i + di, j + dj)) / 4
+        return out[0], out[1], out[2]
+
+    assert checks.hs_derivatives(make_derivatives()) == 6
+    assert checks.hs_derivatives(with_loops) == 6
+    assert capsys.readouterr().out == "hs_derivatives: 6 cases passed\n" * 2
+
+
+DERIVATIVE_MISTAKES = [
+    ("first frame only", make_derivatives(kind="first"), r"first frame only"),
+    ("forward differences of I1", make_derivatives(kind="forward"), r"forward differences of I1"),
+    ("np.gradient", make_derivatives(kind="central"), r"central differences"),
+    ("Ix and Iy swapped", make_derivatives(swap=True), r"Ix and Iy are swapped"),
+    ("It = I1 - I2", make_derivatives(it_sign=-1.0), r"It has the wrong sign"),
+    ("no padding", make_derivatives(crop=True), r"one row and one column short"),
+    ("wrap border", make_derivatives(pad="wrap"), r"wraps around"),
+    ("zero border", make_derivatives(pad="constant"), r"zeros beyond the last row"),
+    ("uint8 arithmetic", make_derivatives(keep_uint8=True), r"uint8.*wrap around"),
+]
+
+
+@pytest.mark.parametrize("wrong, hint", [(w, h) for _, w, h in DERIVATIVE_MISTAKES],
+                         ids=[n for n, _, _ in DERIVATIVE_MISTAKES])
+def test_hs_derivatives_mistakes_get_their_hint(wrong, hint):
+    with pytest.raises(AssertionError, match=hint):
+        checks.hs_derivatives(wrong)
+
+
+def test_hs_derivatives_may_not_call_the_library():
+    from motionlab import flow
+
+    with pytest.raises(AssertionError, match=r"calls motionlab.flow"):
+        checks.hs_derivatives(lambda I1, I2: flow.hs_derivatives(I1, I2))
+
+
+def test_hs_average_correct_implementations_pass(capsys):
+    import cv2
+    from scipy import ndimage
+
+    def with_filter2d(U):
+        return cv2.filter2D(np.asarray(U, dtype=np.float64), -1, WEIGHTED, borderType=cv2.BORDER_REPLICATE)
+
+    def with_scipy(U):
+        return ndimage.correlate(np.asarray(U, dtype=np.float64), WEIGHTED, mode="nearest")
+
+    assert checks.hs_average(weighted_average) == 6
+    assert checks.hs_average(with_filter2d) == 6
+    assert checks.hs_average(with_scipy) == 6
+    assert capsys.readouterr().out == "hs_average: 6 cases passed\n" * 3
+
+
+def _filter2d_default(U):
+    import cv2
+
+    return cv2.filter2D(np.asarray(U, dtype=np.float64), -1, WEIGHTED)
+
+
+AVERAGE_MISTAKES = [
+    ("4-neighbour mean", lambda U: weighted_average(U, np.array([[0, 1, 0], [1, 0, 1], [0, 1, 0]]) / 4.0),
+     r"plain mean of the 4 edge neighbours"),
+    ("8 equal weights", lambda U: weighted_average(U, np.array([[1, 1, 1], [1, 0, 1], [1, 1, 1]]) / 8.0),
+     r"equal-weight mean of the 8"),
+    ("3x3 box with the centre", lambda U: weighted_average(U, np.ones((3, 3)) / 9.0), r"includes the pixel itself"),
+    ("weights swapped", lambda U: weighted_average(U, np.array([[2, 1, 2], [1, 0, 1], [2, 1, 2]]) / 12.0),
+     r"each other's weights"),
+    ("not divided by 12", lambda U: weighted_average(U, WEIGHTED * 12), r"12 times too large"),
+    ("cv2.filter2D's default border", _filter2d_default, r"cv2.filter2D's default border"),
+    ("zero border", lambda U: weighted_average(U, mode="constant"), r"zeros outside the image"),
+    ("np.roll", lambda U: sum(w * np.roll(U, (1 - dy, 1 - dx), axis=(0, 1)) for (dy, dx), w in np.ndenumerate(WEIGHTED)),
+     r"wraps around"),
+]
+
+
+@pytest.mark.parametrize("wrong, hint", [(w, h) for _, w, h in AVERAGE_MISTAKES], ids=[n for n, _, _ in AVERAGE_MISTAKES])
+def test_hs_average_mistakes_get_their_hint(wrong, hint):
+    with pytest.raises(AssertionError, match=hint):
+        checks.hs_average(wrong)
+
+
+def test_hs_average_in_place_is_named():
+    def in_place(U):
+        U[...] = weighted_average(U.copy())
+        return U
+
+    with pytest.raises(AssertionError, match=r"modified its argument 1, `U`, in place"):
+        checks.hs_average(in_place)
+
+
+# --------------------------------------------------------------------------- the energy
+
+def make_energy(*, factor=0.5, power=2, weights=WEIGHTED, mode="edge", forward=False, it_sign=1.0, with_v=True):
+    def horn_schunck_energy(I1, I2, U, V, alpha):
+        Ix, Iy, It = hs_derivatives(I1, I2)  # noqa: F821 - the course's stands in
+        data = np.sum((Ix * U + Iy * V + it_sign * It) ** 2)
+        smooth = 0.0
+        for F in ((U, V) if with_v else (U,)):
+            if forward:
+                P = np.pad(F, ((0, 1), (0, 1)), mode="edge")
+                smooth += np.sum((P[:-1, 1:] - F) ** 2 + (P[1:, :-1] - F) ** 2)
+                continue
+            P = np.pad(F, 1, mode=mode)
+            H, W = F.shape
+            smooth += sum(w * np.sum((P[dy:dy + H, dx:dx + W] - F) ** 2) for (dy, dx), w in np.ndenumerate(weights))
+        return float(data + factor * alpha ** power * smooth)
+
+    # the function looks hs_derivatives up in its globals: a broken one, which the check replaces
+    namespace = {"np": np, "hs_derivatives": lambda I1, I2: None}
+    import types
+
+    return types.FunctionType(horn_schunck_energy.__code__, namespace, "horn_schunck_energy", None,
+                              horn_schunck_energy.__closure__)
+
+
+def test_horn_schunck_energy_correct_implementations_pass(capsys):
+    def by_pairs(I1, I2, U, V, alpha):
+        """Each unordered pair of neighbours once, at twice the weight / 2: (alpha²) sum_pairs w (u_p - u_q)²."""
+        Ix, Iy, It = cube_derivatives(I1, I2)
+        total = float(np.sum((Ix * U + Iy * V + It) ** 2))
+        for F in (U, V):
+            P = np.pad(F, 1, mode="edge")  # pairs with the repeated border count once from inside only
+            H, W = F.shape
+            for (dy, dx), w in np.ndenumerate(WEIGHTED):
+                total += alpha ** 2 / 2 * w * np.sum((P[dy:dy + H, dx:dx + W] - F) ** 2)
+        return total
+
+    assert checks.horn_schunck_energy(make_energy()) == 5
+    assert checks.horn_schunck_energy(by_pairs) == 5
+    assert capsys.readouterr().out == "horn_schunck_energy: 5 cases passed\n" * 2
+
+
+ENERGY_MISTAKES = [
+    ("alpha not squared", make_energy(power=1), r"alpha where alpha² belongs"),
+    ("no factor 1/2", make_energy(factor=1.0), r"twice the expected one"),
+    ("equal weights", make_energy(weights=np.array([[1, 1, 1], [1, 0, 1], [1, 1, 1]]) / 8.0), r"8 neighbours equally"),
+    ("forward differences", make_energy(forward=True), r"forward differences"),
+    ("zero border", make_energy(mode="constant"), r"zeros outside the image"),
+    ("wrap border", make_energy(mode="wrap"), r"opposite side"),
+    ("It sign", make_energy(it_sign=-1.0), r"sign of It"),
+    ("v left out", make_energy(with_v=False), r"leaves out v"),
+]
+
+
+@pytest.mark.parametrize("wrong, hint", [(w, h) for _, w, h in ENERGY_MISTAKES], ids=[n for n, _, _ in ENERGY_MISTAKES])
+def test_horn_schunck_energy_mistakes_get_their_hint(wrong, hint):
+    with pytest.raises(AssertionError, match=hint):
+        checks.horn_schunck_energy(wrong)
+
+
+def test_horn_schunck_energy_array_result_is_named():
+    def per_pixel(I1, I2, U, V, alpha):
+        Ix, Iy, It = cube_derivatives(I1, I2)
+        return (Ix * U + Iy * V + It) ** 2
+
+    with pytest.raises(AssertionError, match=r"expected one number"):
+        checks.horn_schunck_energy(per_pixel)
+
+
+# --------------------------------------------------------------------------- upsampling a flow
+
+def make_upsample(*, scale=True, factors="each", interpolation="linear", size_order="wh"):
+    import cv2
+
+    def upsample_flow(U, V, shape):
+        height, width = shape
+        fx, fy = width / U.shape[1], height / U.shape[0]
+        if factors == "x":
+            fy = fx
+        elif factors == "swapped":
+            fx, fy = fy, fx
+        elif factors == "two":
+            fx = fy = 2.0
+        mode = cv2.INTER_NEAREST if interpolation == "nearest" else cv2.INTER_LINEAR
+        size = (width, height) if size_order == "wh" else (height, width)
+        U2, V2 = cv2.resize(U, size, interpolation=mode), cv2.resize(V, size, interpolation=mode)
+        return (U2 * fx, V2 * fy) if scale else (U2, V2)
+
+    return upsample_flow
+
+
+def test_upsample_flow_correct_implementations_pass(capsys):
+    from scipy import ndimage
+
+    def with_coordinates(U, V, shape):
+        """Bilinear at the pixel centres, written out: fine (i, j) <- coarse ((i + 0.5) h / H - 0.5, ...)."""
+        H, W = shape
+        h, w = U.shape
+        rows = np.clip((np.arange(H) + 0.5) * h / H - 0.5, 0, h - 1)
+        cols = np.clip((np.arange(W) + 0.5) * w / W - 0.5, 0, w - 1)
+        grid = np.meshgrid(rows, cols, indexing="ij")
+        return (ndimage.map_coordinates(U, grid, order=1) * W / w, ndimage.map_coordinates(V, grid, order=1) * H / h)
+
+    assert checks.upsample_flow(make_upsample()) == 5
+    assert checks.upsample_flow(with_coordinates) == 5
+    assert capsys.readouterr().out == "upsample_flow: 5 cases passed\n" * 2
+
+
+def test_upsample_reference_matches_pixel_centre_bilinear_interpolation():
+    """The check's reference against an independent construction (scipy's map_coordinates)."""
+    from scipy import ndimage
+
+    from motionlab.checks.horn_schunck import _upsample_flow
+
+    rng = np.random.default_rng(0)
+    U, V = rng.normal(size=(5, 7)), rng.normal(size=(5, 7))
+    H, W = 9, 13
+    rows = np.clip((np.arange(H) + 0.5) * 5 / H - 0.5, 0, 4)
+    cols = np.clip((np.arange(W) + 0.5) * 7 / W - 0.5, 0, 6)
+    grid = np.meshgrid(rows, cols, indexing="ij")
+    U2, V2 = _upsample_flow(U, V, (H, W))
+    np.testing.assert_allclose(U2, ndimage.map_coordinates(U, grid, order=1) * W / 7, atol=1e-12)
+    np.testing.assert_allclose(V2, ndimage.map_coordinates(V, grid, order=1) * H / 5, atol=1e-12)
+
+
+UPSAMPLE_MISTAKES = [
+    ("not scaled", make_upsample(scale=False), r"scaled when the image is"),
+    ("V by the width's ratio", make_upsample(factors="x"), r"V is scaled by the width's ratio"),
+    ("ratios swapped", make_upsample(factors="swapped"), r"each other's ratio"),
+    ("always 2", make_upsample(factors="two"), r"scaled by 2 whatever"),
+    ("nearest neighbour", make_upsample(interpolation="nearest"), r"nearest neighbour"),
+    ("cv2.resize size as (H, W)", make_upsample(size_order="hw"), r"\(width, height\)"),
+]
+
+
+@pytest.mark.parametrize("wrong, hint", [(w, h) for _, w, h in UPSAMPLE_MISTAKES],
+                         ids=[n for n, _, _ in UPSAMPLE_MISTAKES])
+def test_upsample_flow_mistakes_get_their_hint(wrong, hint):
+    with pytest.raises(AssertionError, match=hint):
+        checks.upsample_flow(wrong)
+
+
+def test_upsample_flow_corner_aligned_zoom_is_named():
+    from scipy import ndimage
+
+    def zoomed(U, V, shape):
+        H, W = shape
+        h, w = U.shape
+        return ndimage.zoom(U, (H / h, W / w), order=1) * W / w, ndimage.zoom(V, (H / h, W / w), order=1) * H / h
+
+    with pytest.raises(AssertionError, match=r"aligns the corner pixels"):
+        checks.upsample_flow(zoomed)
+
+
+# --------------------------------------------------------------------------- one level, and the pyramid
+
+def make_level(*, add=True, sign=1.0, swap=False, warp_first=False, fill=None, fixed_warps=None):
+    from motionlab import flow
+
+    def hs_level(I1, I2, U, V, alpha=5.0, num_iter=100, warps=3):
+        for _ in range(warps if fixed_warps is None else fixed_warps):
+            a, b = (V, U) if swap else (U, V)
+            kwargs = {} if fill == "default" else {"fill": None}
+            if warp_first:
+                dU, dV = horn_schunck(flow.warp(I1, sign * a, sign * b, **kwargs), I2, alpha, num_iter)  # noqa: F821
+            else:
+                dU, dV = horn_schunck(I1, flow.warp(I2, sign * a, sign * b, **kwargs), alpha, num_iter)  # noqa: F821
+            U, V = (U + dU, V + dV) if add else (dU, dV)
+        return U, V
+
+    import types
+
+    # horn_schunck is looked up in the globals, where the check's stand-in replaces this broken one
+    return types.FunctionType(hs_level.__code__, {**hs_level.__globals__, "horn_schunck": lambda *a: None},
+                              "hs_level", hs_level.__defaults__, hs_level.__closure__)
+
+
+def test_hs_level_correct_implementations_pass(capsys):
+    from scipy import ndimage
+
+    def with_map_coordinates(I1, I2, U, V, alpha=5.0, num_iter=100, warps=3):
+        ys, xs = np.mgrid[0:I1.shape[0], 0:I1.shape[1]].astype(np.float64)
+        for _ in range(warps):
+            warped = ndimage.map_coordinates(np.asarray(I2, dtype=np.float64), [ys + V, xs + U], order=1,
+                                             mode="nearest")
+            dU, dV = make_hs()(I1, warped, alpha, num_iter)
+            U, V = U + dU, V + dV
+        return U, V
+
+    assert checks.hs_level(make_level()) == 4
+    assert checks.hs_level(with_map_coordinates) == 4
+    assert capsys.readouterr().out == "hs_level: 4 cases passed\n" * 2
+
+
+LEVEL_MISTAKES = [
+    ("increment not added", make_level(add=False), r"last increment alone"),
+    ("warp by minus the flow", make_level(sign=-1.0), r"minus the flow"),
+    ("U and V swapped in the warp", make_level(swap=True), r"U and V swapped"),
+    ("the first frame warped", make_level(warp_first=True), r"warped the first frame"),
+    ("flow.warp's NaN fill", make_level(fill="default"), r"NaN.*fill=None"),
+    ("warps ignored", make_level(fixed_warps=1), r"warped 1 times, but warps was 3"),
+]
+
+
+@pytest.mark.parametrize("wrong, hint", [(w, h) for _, w, h in LEVEL_MISTAKES], ids=[n for n, _, _ in LEVEL_MISTAKES])
+def test_hs_level_mistakes_get_their_hint(wrong, hint):
+    with pytest.raises(AssertionError, match=hint):
+        checks.hs_level(wrong)
+
+
+def make_pyramid(*, fine_first=False, same=False, subsample=False, unscaled=False, extra_level=0, fixed_warps=None):
+    import cv2
+
+    def coarse_to_fine(I1, I2, levels=4, alpha=5.0, num_iter=100, warps=3):
+        first, second = [np.asarray(I1, dtype=np.float64)], [np.asarray(I2 if not same else I1, dtype=np.float64)]
+        for _ in range(levels - 1 + extra_level):
+            for pyramid in (first, second):
+                pyramid.append(pyramid[-1][::2, ::2] if subsample else cv2.pyrDown(pyramid[-1]))
+        order = list(zip(first, second)) if fine_first else list(zip(first[::-1], second[::-1]))
+        U = V = np.zeros(order[0][0].shape)
+        for J1, J2 in order:
+            if unscaled:
+                U = cv2.resize(U, J1.shape[::-1])
+                V = cv2.resize(V, J1.shape[::-1])
+            else:
+                U, V = upsample_flow(U, V, J1.shape)  # noqa: F821 - the course's stands in
+            U, V = hs_level(J1, J2, U, V, alpha, num_iter, warps if fixed_warps is None else fixed_warps)  # noqa: F821
+        return U, V
+
+    import types
+
+    namespace = {**coarse_to_fine.__globals__, "upsample_flow": None, "hs_level": None}
+    return types.FunctionType(coarse_to_fine.__code__, namespace, "coarse_to_fine", coarse_to_fine.__defaults__,
+                              coarse_to_fine.__closure__)
+
+
+def test_coarse_to_fine_correct_implementations_pass(capsys):
+    assert checks.coarse_to_fine(make_pyramid()) == 3
+    import cv2
+
+    def by_index(I1, I2, levels=4, alpha=5.0, num_iter=100, warps=3):
+        """The pyramid as two lists built level by level, walked with an index from the top down."""
+        pyramids = [[np.asarray(I, dtype=np.float64)] for I in (I1, I2)]
+        while len(pyramids[0]) < levels:
+            for pyramid in pyramids:
+                pyramid.append(cv2.pyrDown(pyramid[-1]))
+        level = levels - 1
+        U, V = np.zeros(pyramids[0][level].shape), np.zeros(pyramids[0][level].shape)
+        while level >= 0:
+            shape = pyramids[0][level].shape
+            U, V = upsample_flow(U, V, shape)  # noqa: F821 - the course's stands in
+            U, V = hs_level(pyramids[0][level], pyramids[1][level], U, V, alpha, num_iter, warps)  # noqa: F821
+            level -= 1
+        return U, V
+
+    assert checks.coarse_to_fine(by_index) == 3
+    assert capsys.readouterr().out == "coarse_to_fine: 3 cases passed\n" * 2
+
+
+PYRAMID_MISTAKES = [
+    ("finest level first", make_pyramid(fine_first=True), r"starts at the finest level"),
+    ("one pyramid for both frames", make_pyramid(same=True), r"same frame"),
+    ("subsampled without blur", make_pyramid(subsample=True), r"without blurring"),
+    ("flow resized but not scaled", make_pyramid(unscaled=True), r"not scaled"),
+    ("one level too many", make_pyramid(extra_level=1), r"pyramid has 4 levels, but levels was 3"),
+    ("warps fixed at 3", make_pyramid(fixed_warps=3), r"always warps 3 times"),
+]
+
+
+@pytest.mark.parametrize("wrong, hint", [(w, h) for _, w, h in PYRAMID_MISTAKES],
+                         ids=[n for n, _, _ in PYRAMID_MISTAKES])
+def test_coarse_to_fine_mistakes_get_their_hint(wrong, hint):
+    with pytest.raises(AssertionError, match=hint):
+        checks.coarse_to_fine(wrong)
+
+
+def test_coarse_to_fine_reference_finds_a_large_translation():
+    """The check's reference against generated ground truth: a shift of several pixels."""
+    from motionlab import flow
+    from motionlab.checks.horn_schunck import _coarse_to_fine
+    from motionlab.data import sequences
+
+    pair = sequences.translation(size=(64, 64), shift=(3.3, -2.1))
+    single = flow.endpoint_error(*flow.horn_schunck(pair.frame1, pair.frame2, num_iter=100), pair.flow, pair.valid)
+    U, V = _coarse_to_fine(pair.frame1, pair.frame2, levels=3, alpha=5.0, num_iter=50, warps=2)
+    pyramid = flow.endpoint_error(U, V, pair.flow, pair.valid)
+    assert pyramid < 0.5 and single > 2.0
+
+
+CORRECT = {
+    "hs_derivatives": make_derivatives(),
+    "hs_average": weighted_average,
+    "horn_schunck_energy": make_energy(),
+    "horn_schunck": make_hs(),
+    "upsample_flow": make_upsample(),
+    "hs_level": make_level(),
+    "coarse_to_fine": make_pyramid(),
+}
+
+
+@pytest.mark.parametrize("name", list(CORRECT))
+def test_every_check_runs_in_under_two_seconds(name, capsys):
+    import time
+
+    start = time.perf_counter()
+    getattr(checks, name)(CORRECT[name])
+    assert time.perf_counter() - start < 2.0
+    assert capsys.readouterr().out.startswith(f"{name}: ")

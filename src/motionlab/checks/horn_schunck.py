@@ -1,34 +1,53 @@
-"""Checks for unit 4, Horn-Schunck: the Jacobi iteration from scratch.
+"""Checks for unit 4, Horn-Schunck: the method from its pieces, then coarse to fine.
 
-The hints recognise the typical mistakes by recomputing them: each one is a variant
-of the method (α for α², the plain 4-neighbour mean, the sign of It, ...) run on the
-case's inputs, and the hint speaks when the student's result equals that variant.
+The exercises build on each other: ``hs_derivatives`` (the paper's cube) and ``hs_average``
+(the 1/6-1/12 average), ``horn_schunck_energy`` (the discrete energy), ``horn_schunck`` (the
+Jacobi iteration), ``upsample_flow`` (a flow carried to a finer level), ``hs_level`` (one level
+with warping) and ``coarse_to_fine`` (the pyramid). A check of a function that calls an earlier
+exercise runs it with this module's own versions standing in for the earlier ones, so one
+mistake is reported once, where it is.
+
+The hints recognise the typical mistakes by recomputing them: each one is a variant of the
+method (α for α², the plain 4-neighbour mean, the sign of It, ...) run on the case's inputs,
+and the hint speaks when the student's result equals that variant.
+
+``_upsample_flow``, ``_hs_level`` and ``_coarse_to_fine`` below are the references of the last
+three exercises. The library has no public function for them yet (its pyramid is internal to
+``flow.horn_schunck``); ``_upsample_flow`` is to be replaced by the library's public flow
+upsampler once the coarse-to-fine refactor provides one.
 """
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
-from ._core import Case, compare_tuple_of_arrays, run_check
+from ._core import Case, close, compare_arrays, compare_tuple_of_arrays, run_check
 
-__all__ = ["horn_schunck"]
+__all__ = ["hs_derivatives", "hs_average", "horn_schunck_energy", "horn_schunck", "upsample_flow", "hs_level",
+           "coarse_to_fine"]
 
 ATOL = 1e-6
 
 _WEIGHTED = np.array([[1, 2, 1], [2, 0, 2], [1, 2, 1]], dtype=np.float64) / 12.0
 _FOUR = np.array([[0, 1, 0], [1, 0, 1], [0, 1, 0]], dtype=np.float64) / 4.0
 _EIGHT = np.array([[1, 1, 1], [1, 0, 1], [1, 1, 1]], dtype=np.float64) / 8.0
+_BOX = np.ones((3, 3)) / 9.0
+_CORNERS_HEAVY = np.array([[2, 1, 2], [1, 0, 1], [2, 1, 2]], dtype=np.float64) / 12.0
+
+# The dense-flow functions no exercise of this unit may call.
+_FLOW_SHORTCUTS = ["cv2.calcOpticalFlowFarneback", "cv2.DISOpticalFlow_create", "cv2.DISOpticalFlow",
+                   "cv2.FarnebackOpticalFlow_create", "cv2.calcOpticalFlowPyrLK", "skimage.registration"]
+# The from-scratch exercises replace the library itself.
+_FROM_SCRATCH = _FLOW_SHORTCUTS + ["motionlab.flow"]
+
+_NUMPY_PAD = {"edge": "edge", "wrap": "wrap", "zero": "constant", "reflect101": "reflect"}
 
 
-# --------------------------------------------------------------------------- the reference and its variants
+# --------------------------------------------------------------------------- the pieces and their variants
 
-def _reference(I1, I2, alpha=5.0, num_iter=100):
-    from motionlab.flow.horn_schunck import horn_schunck as reference
-
-    return reference(I1, I2, alpha=alpha, num_iter=num_iter, dtype=np.float64)
-
-
-def _derivatives(I1, I2, kind, pad_mode="edge"):
+def _derivatives(I1, I2, kind="cube", pad_mode="edge"):
+    """(Ix, Iy, It) by the paper's cube, or by one of the usual substitutes."""
     a = np.asarray(I1, dtype=np.float64)
     b = np.asarray(I2, dtype=np.float64)
     if kind == "central":  # np.gradient of the first frame, the difference of the frames
@@ -40,6 +59,8 @@ def _derivatives(I1, I2, kind, pad_mode="edge"):
         kernel = np.array([[-1, 0, 1], [-2, 0, 2], [-1, 0, 1]], dtype=np.float64) / (8.0 if kind == "sobel/8" else 1.0)
         return ndimage.correlate(a, kernel, mode="nearest"), ndimage.correlate(a, kernel.T, mode="nearest"), b - a
     pa, pb = np.pad(a, ((0, 1), (0, 1)), mode=pad_mode), np.pad(b, ((0, 1), (0, 1)), mode=pad_mode)
+    if kind == "forward":  # forward differences of the first frame, the difference of the frames
+        return pa[:-1, 1:] - pa[:-1, :-1], pa[1:, :-1] - pa[:-1, :-1], b - a
     s = pa + pb if kind == "cube" else 2 * pa  # "first": spatial differences of the first frame only
     Ix = 0.25 * (s[:-1, 1:] - s[:-1, :-1] + s[1:, 1:] - s[1:, :-1])
     Iy = 0.25 * (s[1:, :-1] - s[:-1, :-1] + s[1:, 1:] - s[:-1, 1:])
@@ -48,15 +69,11 @@ def _derivatives(I1, I2, kind, pad_mode="edge"):
     return Ix, Iy, It
 
 
-def _average(U, kernel, border):
-    if border == "wrap":
-        padded = np.pad(U, 1, mode="wrap")
-    elif border == "zero":
-        padded = np.pad(U, 1, mode="constant")
-    else:
-        padded = np.pad(U, 1, mode="edge")
-    height, width = U.shape
-    out = np.zeros_like(U)
+def _average(U, kernel=_WEIGHTED, border="edge"):
+    """The kernel's weighted sum of each pixel's 3x3 neighbourhood, with the given border."""
+    padded = np.pad(np.asarray(U, dtype=np.float64), 1, mode=_NUMPY_PAD[border])
+    height, width = np.shape(U)
+    out = np.zeros((height, width))
     for dy in range(3):
         for dx in range(3):
             if kernel[dy, dx]:
@@ -64,11 +81,43 @@ def _average(U, kernel, border):
     return out
 
 
+def _cube_stand_in(I1, I2):
+    """The course's hs_derivatives, standing in for the student's while a later exercise is checked."""
+    return _derivatives(I1, I2, "cube")
+
+
+def _average_stand_in(U):
+    """The course's hs_average, standing in for the student's while a later exercise is checked."""
+    return _average(U)
+
+
+def _sweep(Ix, Iy, It, denominator, U, V, num_iter):
+    """Gauss-Seidel: one pixel at a time in raster order, each average using the values already updated."""
+    height, width = U.shape
+    for _ in range(num_iter):
+        for i in range(height):
+            for j in range(width):
+                means = []
+                for F in (U, V):
+                    total = 0.0
+                    for dy in (-1, 0, 1):
+                        for dx in (-1, 0, 1):
+                            weight = _WEIGHTED[dy + 1, dx + 1]
+                            if weight:
+                                total += weight * F[min(max(i + dy, 0), height - 1), min(max(j + dx, 0), width - 1)]
+                    means.append(total)
+                r = (Ix[i, j] * means[0] + Iy[i, j] * means[1] + It[i, j]) / denominator[i, j]
+                U[i, j] = means[0] - Ix[i, j] * r
+                V[i, j] = means[1] - Iy[i, j] * r
+    return U, V
+
+
 def _variant(I1, I2, alpha, num_iter, *, alpha_power=2, kernel=_WEIGHTED, it_sign=1.0, derivatives="cube",
              border="edge", use_average=True, update="jacobi", update_sign=-1.0, frame_border="edge"):
-    """Horn-Schunck with one thing changed, for recognising a mistake.
+    """Horn-Schunck with one thing changed, for recognising a mistake (the defaults: the paper's method).
 
-    ``update``: "jacobi" (the paper), "gauss-seidel" (v's residual uses the u just computed) or
+    ``update``: "jacobi" (the paper), "gauss-seidel" (v's residual uses the u just computed),
+    "sweep" (in place, pixel by pixel: each average sees the pixels already updated) or
     "residual-from-previous" (the residual uses the previous u, v instead of their averages).
     ``update_sign``: -1 for u = ū - Ix r (the paper), +1 for the wrong u = ū + Ix r.
     """
@@ -77,6 +126,8 @@ def _variant(I1, I2, alpha, num_iter, *, alpha_power=2, kernel=_WEIGHTED, it_sig
     denominator = alpha ** alpha_power + Ix ** 2 + Iy ** 2
     U = np.zeros_like(Ix)
     V = np.zeros_like(Ix)
+    if update == "sweep":
+        return _sweep(Ix, Iy, It, denominator, U, V, num_iter)
     for _ in range(num_iter):
         Ubar = _average(U, kernel, border) if use_average else U
         Vbar = _average(V, kernel, border) if use_average else V
@@ -91,15 +142,96 @@ def _variant(I1, I2, alpha, num_iter, *, alpha_power=2, kernel=_WEIGHTED, it_sig
     return U, V
 
 
-def _pair_close(actual, expected) -> bool:
-    if not isinstance(actual, (tuple, list)) or len(actual) != 2:
-        return False
-    try:
-        a = [np.asarray(x, dtype=np.float64) for x in actual]
-    except (TypeError, ValueError):
-        return False
-    e = [np.asarray(x, dtype=np.float64) for x in expected]
-    return all(x.shape == y.shape and np.allclose(x, y, atol=ATOL, rtol=1e-7) for x, y in zip(a, e))
+def _hs_stand_in(I1, I2, alpha=5.0, num_iter=100):
+    """The course's horn_schunck, standing in for the student's while a later exercise is checked."""
+    return _variant(I1, I2, alpha, num_iter)
+
+
+def _upsample_flow(U, V, shape, *, interpolation=cv2.INTER_LINEAR, scale=True, factors="each"):
+    """The flow (U, V) resampled to ``shape`` (bilinear, pixel centres aligned) and scaled with the image.
+
+    The reference of ``upsample_flow`` (to be replaced by the library's public flow upsampler
+    once the coarse-to-fine refactor has one); the keywords make its usual mistakes.
+    """
+    U, V = np.asarray(U, dtype=np.float64), np.asarray(V, dtype=np.float64)
+    height, width = int(shape[0]), int(shape[1])
+    fx, fy = width / U.shape[1], height / U.shape[0]
+    if factors == "x-for-both":
+        fy = fx
+    elif factors == "swapped":
+        fx, fy = fy, fx
+    elif factors == "two":
+        fx = fy = 2.0
+    U2 = cv2.resize(U, (width, height), interpolation=interpolation)
+    V2 = cv2.resize(V, (width, height), interpolation=interpolation)
+    if not scale:
+        return U2, V2
+    return U2 * fx, V2 * fy
+
+
+def _warp(image, U, V, sign=1.0, fill=None):
+    """Bilinear backward warp, ``image`` sampled at (x + sign U, y + sign V), border repeated."""
+    from motionlab import flow
+
+    return flow.warp(image, sign * np.asarray(U, dtype=np.float64), sign * np.asarray(V, dtype=np.float64),
+                     order=1, fill=fill)
+
+
+def _hs_level(I1, I2, U, V, alpha=5.0, num_iter=100, warps=3, *, sign=1.0, swap=False, add=True, warp_first=False,
+              cumulative=False, fill=None):
+    """One coarse-to-fine level: ``warps`` times, warp I2 by the flow, solve for the increment, add it.
+
+    The reference of ``hs_level``; the keywords make its usual mistakes.
+    """
+    U, V = np.array(U, dtype=np.float64), np.array(V, dtype=np.float64)
+    I1, I2 = np.asarray(I1, dtype=np.float64), np.asarray(I2, dtype=np.float64)
+    warped = I2
+    for _ in range(warps):
+        a, b = (V, U) if swap else (U, V)
+        if warp_first:
+            I1w, target = _warp(I1, a, b, sign, fill), I2
+            dU, dV = _hs_stand_in(I1w, target, alpha, num_iter)
+        elif cumulative:  # the previous warp warped again, by the whole flow
+            warped = _warp(warped, a, b, sign, fill)
+            dU, dV = _hs_stand_in(I1, warped, alpha, num_iter)
+        else:
+            dU, dV = _hs_stand_in(I1, _warp(I2, a, b, sign, fill), alpha, num_iter)
+        U, V = (U + dU, V + dV) if add else (dU, dV)
+    return U, V
+
+
+def _pyramid(image, levels, reduce="pyrdown"):
+    pyramid = [np.asarray(image, dtype=np.float64)]
+    for _ in range(levels - 1):
+        previous = pyramid[-1]
+        if reduce == "pyrdown":
+            pyramid.append(cv2.pyrDown(previous))
+        else:  # every second pixel, no blur
+            pyramid.append(previous[::2, ::2].copy())
+    return pyramid
+
+
+def _coarse_to_fine(I1, I2, levels=4, alpha=5.0, num_iter=100, warps=3, *, reduce="pyrdown", fine_first=False,
+                    same_pyramid=False, scale_flow=True, fixed_warps=None):
+    """Horn-Schunck coarse to fine: cv2.pyrDown pyramids, zero flow at the top, then upsample and refine.
+
+    The reference of ``coarse_to_fine``; the keywords make its usual mistakes.
+    """
+    first = _pyramid(I1, levels, reduce)
+    second = first if same_pyramid else _pyramid(I2, levels, reduce)
+    order = range(levels) if fine_first else range(levels - 1, -1, -1)
+    U = V = np.zeros(first[-1].shape if not fine_first else first[0].shape)
+    for level in order:
+        J1, J2 = first[level], second[level]
+        U, V = _upsample_flow(U, V, J1.shape, scale=scale_flow)
+        U, V = _hs_level(J1, J2, U, V, alpha, num_iter, warps if fixed_warps is None else fixed_warps)
+    return U, V
+
+
+# --------------------------------------------------------------------------- comparing
+
+def _pair_close(actual, expected, atol=ATOL) -> bool:
+    return isinstance(actual, (tuple, list)) and close(tuple(actual), tuple(expected), atol=atol, rtol=1e-7)
 
 
 def _matches_variant(actual, case, **changes) -> bool:
@@ -108,14 +240,275 @@ def _matches_variant(actual, case, **changes) -> bool:
     return _pair_close(actual, _variant(I1, I2, kwargs["alpha"], kwargs["num_iter"], **changes))
 
 
-# --------------------------------------------------------------------------- hints
+def _is_pair(actual, n=2) -> bool:
+    return isinstance(actual, (tuple, list)) and len(actual) == n
 
-def _hint_not_float(actual, expected, case):
+
+# --------------------------------------------------------------------------- the derivative cube
+
+def _derivative_reference(I1, I2):
+    from motionlab import flow
+
+    return flow.hs_derivatives(I1, I2)
+
+
+def _derivatives_match(actual, case, kind, pad_mode="edge"):
+    return _pair_close(actual, _derivatives(*case.args, kind, pad_mode))
+
+
+def _hint_derivative_kind(actual, expected, case):
+    if not _is_pair(actual, 3):
+        return None
+    if _derivatives_match(actual, case, "first"):
+        return ("your Ix and Iy use the first frame only. The paper averages the four first differences "
+                "along x (or y) over the whole 2x2x2 cube: two in I1 and two in I2.")
+    if _derivatives_match(actual, case, "forward"):
+        return ("your Ix and Iy look like plain forward differences of I1 (one difference each) and It like "
+                "I2 - I1. The paper averages four first differences over the 2x2x2 cube, two in each frame, "
+                "so that Ix, Iy and It are all estimated at the cube's centre.")
+    if _derivatives_match(actual, case, "central"):
+        return ("your derivatives look like central differences (np.gradient) and a plain I2 - I1. "
+                "Use the paper's estimates: averages of first differences over the 2x2x2 cube, so that "
+                "Ix, Iy and It are all estimated at the same point, the cube's centre.")
+    for kind in ("sobel/8", "sobel"):
+        if _derivatives_match(actual, case, kind):
+            return ("your derivatives look like Sobel of the first frame and a plain I2 - I1. The paper "
+                    "averages the first differences over the 2x2x2 cube of both frames, so that Ix, Iy and It "
+                    "are estimated at the same point in space and time.")
+    return None
+
+
+def _hint_derivative_order(actual, expected, case):
+    if not _is_pair(actual, 3):
+        return None
+    Ix, Iy, It = actual
+    if close((Iy, Ix, It), expected):
+        return ("Ix and Iy are swapped: Ix is the derivative along x, between columns (the second index), "
+                "Iy along y, between rows. Return (Ix, Iy, It) in that order.")
+    if close((Ix, Iy, -np.asarray(It, dtype=np.float64)), expected):
+        return "It has the wrong sign: it is the second frame minus the first, averaged over the cube."
+    return None
+
+
+def _hint_derivative_shape(actual, expected, case):
+    if _is_pair(actual, 3):
+        shape, want = np.shape(actual[0]), np.shape(expected[0])
+        if len(shape) == 2 and shape == (want[0] - 1, want[1] - 1):
+            return ("your derivatives are one row and one column short: the cube needs the pixel below and "
+                    "to the right. Pad the frames by one row at the bottom and one column at the right, "
+                    "repeating the last ones, so that the results have the frames' shape.")
+    return None
+
+
+def _hint_derivative_border(actual, expected, case):
+    if not _is_pair(actual, 3):
+        return None
+    for mode, what in (("wrap", "wraps around to the first row and column (np.roll does that)"),
+                       ("constant", "uses zeros beyond the last row and column"),
+                       ("reflect", "reflects the frames at the last row and column")):
+        if _derivatives_match(actual, case, "cube", mode):
+            return (f"only the last row and column are wrong: the cube there {what}. Repeat the frames' last "
+                    "row and column instead (np.pad's mode='edge'), so that there is no false gradient at "
+                    "the border.")
+    return None
+
+
+def _hint_uint8(actual, expected, case):
     if any(np.asarray(frame).dtype == np.uint8 for frame in case.args):
         return ("the frames of this case are uint8: sums and differences of uint8 arrays wrap around "
-                "(200 + 100 = 44, 3 - 5 = 254). Convert with I1.astype(np.float64) before computing "
-                "the derivatives.")
+                "(200 + 100 = 44, 3 - 5 = 254). Convert the frames to float64 before any arithmetic.")
     return None
+
+
+def _frame_pairs():
+    return [_smooth_pair((6, 7), (0.4, -0.3), 10), _smooth_pair((5, 9), (-0.2, 0.5), 11)]
+
+
+def hs_derivatives(student):
+    """Check the student's ``hs_derivatives(I1, I2)`` -> ``(Ix, Iy, It)``."""
+    (a1, a2), (b1, b2) = _frame_pairs()
+    rng = np.random.default_rng(12)
+    r1, r2 = rng.uniform(0, 255, (4, 5)), rng.uniform(0, 255, (4, 5))
+    u1, u2 = (np.clip(np.rint(f), 0, 255).astype(np.uint8) for f in _smooth_pair((5, 6), (0.5, 0.25), 13))
+    ramp = np.tile(np.arange(6.0) * 10, (4, 1))
+    cases = [
+        Case("a smooth 6x7 pattern moved by (0.4, -0.3)", (a1, a2)),
+        Case("a non-square 5x9 pair", (b1, b2)),
+        Case("random 4x5 frames (no smoothness to hide a wrong neighbour)", (r1, r2)),
+        Case("a ramp along x, the same in both frames (Ix = 10, Iy = It = 0 inside)", (ramp, ramp.copy())),
+        Case("uint8 frames", (u1, u2)),
+        Case("a 1x6 single row", (a1[:1, :6].copy(), a2[:1, :6].copy())),
+    ]
+    return run_check("hs_derivatives", student, _derivative_reference, cases,
+                     compare=compare_tuple_of_arrays(("Ix", "Iy", "It"), atol=1e-9),
+                     hints=[_hint_derivative_shape, _hint_uint8, _hint_derivative_order, _hint_derivative_kind,
+                            _hint_derivative_border],
+                     forbidden=_FROM_SCRATCH)
+
+
+# --------------------------------------------------------------------------- the weighted average
+
+def _average_reference(U):
+    from motionlab import flow
+
+    return flow.hs_average(U)
+
+
+_AVERAGE_MISTAKES = [
+    (dict(kernel=_FOUR), "ū looks like the plain mean of the 4 edge neighbours. The paper's weighted average gives "
+                         "the 4 edge neighbours 1/6 each and the 4 corner neighbours 1/12 each."),
+    (dict(kernel=_EIGHT), "ū looks like the equal-weight mean of the 8 neighbours. The paper's weighted average "
+                          "gives the 4 edge neighbours 1/6 each and the 4 corner neighbours 1/12 each."),
+    (dict(kernel=_BOX), "ū looks like the 3x3 box mean, which includes the pixel itself. The average is of the "
+                        "neighbours only: the centre's weight is 0 (ū - u then approximates the Laplacian)."),
+    (dict(kernel=_CORNERS_HEAVY), "the corners and the edge neighbours have each other's weights: the 4 edge "
+                                  "neighbours (above, below, left, right) weigh 1/6, the 4 corners 1/12."),
+    (dict(kernel=_WEIGHTED * 12), "ū is 12 times too large: the weights must sum to 1 (divide by 12)."),
+    (dict(border="reflect101"), "only the border pixels are wrong, as with cv2.filter2D's default border "
+                                "(BORDER_REFLECT_101, which mirrors the pixel inside the edge). Repeat the edge "
+                                "values instead (cv2.BORDER_REPLICATE, or np.pad's mode='edge')."),
+    (dict(border="zero"), "at the border your average uses zeros outside the image, which pulls the flow towards "
+                          "0 there. Repeat the edge values instead (np.pad's mode='edge')."),
+    (dict(border="wrap"), "at the border your average wraps around to the opposite side (np.roll does that). "
+                          "Repeat the edge values instead (np.pad's mode='edge')."),
+]
+
+
+def _hint_average(actual, expected, case):
+    (U,) = case.args
+    for changes, message in _AVERAGE_MISTAKES:
+        if close(actual, _average(U, **changes)):
+            return message
+    return None
+
+
+def hs_average(student):
+    """Check the student's ``hs_average(U)`` -> ``ū``."""
+    rng = np.random.default_rng(20)
+    corner = np.zeros((5, 5))
+    corner[0, 0] = 12.0
+    centre = np.zeros((5, 5))
+    centre[2, 2] = 12.0
+    cases = [
+        Case("a single 12 in the middle of zeros (ū shows the weights)", (centre,)),
+        Case("a random 6x7 flow component", (rng.normal(size=(6, 7)),)),
+        Case("a single 12 in the top-left corner (the border)", (corner,)),
+        Case("a ramp along x (the border decides the last column)", (np.tile(np.arange(7.0), (4, 1)),)),
+        Case("a 1x6 single row", (rng.normal(size=(1, 6)),)),
+        Case("a 5x1 single column", (rng.normal(size=(5, 1)),)),
+    ]
+    return run_check("hs_average", student, _average_reference, cases, compare=compare_arrays(atol=1e-12),
+                     hints=[_hint_average], forbidden=_FROM_SCRATCH)
+
+
+# --------------------------------------------------------------------------- the discrete energy
+
+def _energy_reference(I1, I2, U, V, alpha):
+    from motionlab import flow
+
+    return flow.horn_schunck_energy(I1, I2, U, V, alpha)
+
+
+def _smoothness(U, kernel=_WEIGHTED, border="edge"):
+    """sum_p sum_q w_pq (u_p - u_q)^2 over the kernel's neighbours."""
+    U = np.asarray(U, dtype=np.float64)
+    padded = np.pad(U, 1, mode=_NUMPY_PAD[border])
+    height, width = U.shape
+    total = 0.0
+    for dy in range(3):
+        for dx in range(3):
+            if kernel[dy, dx]:
+                total += kernel[dy, dx] * float(np.sum((padded[dy:dy + height, dx:dx + width] - U) ** 2))
+    return total
+
+
+def _forward_smoothness(U):
+    padded = np.pad(np.asarray(U, dtype=np.float64), ((0, 1), (0, 1)), mode="edge")
+    return float(np.sum((padded[:-1, 1:] - padded[:-1, :-1]) ** 2 + (padded[1:, :-1] - padded[:-1, :-1]) ** 2))
+
+
+def _energy_variant(I1, I2, U, V, alpha, *, factor=0.5, alpha_power=2, kernel=_WEIGHTED, border="edge",
+                    it_sign=1.0, forward=False, v_smoothness=True):
+    Ix, Iy, It = _derivatives(I1, I2)
+    data = float(np.sum((Ix * U + Iy * V + it_sign * It) ** 2))
+    if forward:
+        smooth = _forward_smoothness(U) + _forward_smoothness(V)
+    else:
+        smooth = _smoothness(U, kernel, border) + (_smoothness(V, kernel, border) if v_smoothness else 0.0)
+    return data + factor * alpha ** alpha_power * smooth
+
+
+_ENERGY_MISTAKES = [
+    (dict(alpha_power=1), "you used alpha where alpha² belongs: the smoothness term is weighted by alpha²."),
+    (dict(factor=1.0), "your smoothness term is twice the expected one: the double sum over p and q counts each "
+                       "pair of neighbours twice, which is what the factor 1/2 in front of it corrects."),
+    (dict(factor=0.25), "your smoothness term is half the expected one: with the sum over every pixel p and "
+                        "all 8 neighbours q, the factor in front is alpha²/2, not alpha²/4."),
+    (dict(kernel=_EIGHT), "your smoothness term weighs the 8 neighbours equally. Use the average's weights w_pq: "
+                          "1/6 for the edge neighbours, 1/12 for the corners."),
+    (dict(kernel=_FOUR), "your smoothness term uses the 4 edge neighbours with weight 1/4. Use the average's weights "
+                         "w_pq: 1/6 for the edge neighbours, 1/12 for the corners."),
+    (dict(forward=True), "your smoothness term looks like squared forward differences (the continuous "
+                         "||grad u||²). The iteration minimises the discrete energy with the average's weights: "
+                         "(alpha²/2) sum_p sum_q w_pq (u_p - u_q)²."),
+    (dict(border="zero"), "your smoothness term compares the border pixels with zeros outside the image; repeat "
+                          "the edge values (a zero-flux border), so a constant flow costs nothing."),
+    (dict(border="wrap"), "your smoothness term compares the border pixels with the opposite side of the image "
+                          "(np.roll does that); repeat the edge values instead."),
+    (dict(it_sign=-1.0), "your data term has the sign of It flipped: it is (Ix u + Iy v + It)², with It = I2 - I1."),
+    (dict(v_smoothness=False), "your smoothness term leaves out v: it penalises the variation of both components."),
+]
+
+
+def _hint_energy(actual, expected, case):
+    try:
+        value = float(actual)
+    except (TypeError, ValueError):
+        return None
+    for changes, message in _ENERGY_MISTAKES:
+        if np.isclose(value, _energy_variant(*case.args, **changes), rtol=1e-9, atol=1e-9):
+            return message
+    return None
+
+
+def _compare_scalar(actual, expected, case):
+    if isinstance(actual, np.ndarray) and actual.shape != ():
+        return f"expected one number (a float), got an array of shape {actual.shape}: sum over the pixels"
+    try:
+        value = float(actual)
+    except (TypeError, ValueError):
+        return f"expected a float, got {type(actual).__name__}"
+    if not np.isclose(value, expected, rtol=1e-9, atol=1e-9):
+        return f"expected {expected:.10g}, got {value:.10g}"
+    return None
+
+
+def horn_schunck_energy(student):
+    """Check the student's ``horn_schunck_energy(I1, I2, U, V, alpha)`` -> float."""
+    (a1, a2), (b1, b2) = _frame_pairs()
+    rng = np.random.default_rng(30)
+    Ua, Va = rng.normal(size=a1.shape), rng.normal(size=a1.shape)
+    Ub, Vb = rng.normal(size=b1.shape), rng.normal(size=b1.shape)
+    ramp = np.tile(np.arange(a1.shape[1], dtype=np.float64) * 0.1, (a1.shape[0], 1))
+    cases = [
+        Case("zero flow (only the data term: the sum of It²)", (a1, a2, np.zeros(a1.shape), np.zeros(a1.shape), 5.0)),
+        Case("a constant flow (0.4, -0.3), no smoothness cost", (a1, a2, np.full(a1.shape, 0.4),
+                                                                  np.full(a1.shape, -0.3), 5.0)),
+        Case("a random flow, alpha=3", (a1, a2, Ua, Va, 3.0)),
+        Case("a random flow on a non-square 5x9 pair, alpha=0.5", (b1, b2, Ub, Vb, 0.5)),
+        Case("u a ramp along x, v a random field, alpha=2", (a1, a2, ramp, Va, 2.0)),
+    ]
+    return run_check("horn_schunck_energy", student, _energy_reference, cases, compare=_compare_scalar,
+                     hints=[_hint_energy], forbidden=_FROM_SCRATCH,
+                     stand_ins={"hs_derivatives": _cube_stand_in, "hs_average": _average_stand_in})
+
+
+# --------------------------------------------------------------------------- the Jacobi iteration
+
+def _reference(I1, I2, alpha=5.0, num_iter=100):
+    from motionlab import flow
+
+    return flow.horn_schunck(I1, I2, alpha=alpha, num_iter=num_iter, dtype=np.float64)
 
 
 def _hint_shape(actual, expected, case):
@@ -124,8 +517,8 @@ def _hint_shape(actual, expected, case):
         want = np.shape(expected[0])
         if len(shape) == 2 and shape == (want[0] - 1, want[1] - 1):
             return ("your flow is one row and one column short: the cube needs the pixel below and to the "
-                    "right. Pad the frames first with np.pad(I, ((0, 1), (0, 1)), mode='edge') so that the "
-                    "flow has the frames' shape.")
+                    "right. Pad the frames first, repeating the last row and column, so that the flow has the "
+                    "frames' shape.")
     return None
 
 
@@ -146,20 +539,21 @@ def _hint_it_sign(actual, expected, case):
 
 def _hint_alpha_not_squared(actual, expected, case):
     if _matches_variant(actual, case, alpha_power=1):
-        return ("you used alpha where alpha² belongs: the denominator is alpha**2 + Ix**2 + Iy**2 "
+        return ("you used alpha where alpha² belongs: the denominator is alpha² + Ix² + Iy² "
                 "(the smoothness term of the energy is weighted by alpha²).")
     return None
 
 
-def _hint_four_neighbour(actual, expected, case):
+def _hint_kernel(actual, expected, case):
     if _matches_variant(actual, case, kernel=_FOUR):
         return ("ū looks like the plain mean of the 4 edge neighbours. The paper's weighted average "
-                "gives the 4 edge neighbours 1/6 each and the 4 corner neighbours 1/12 each "
-                "(kernel [[1, 2, 1], [2, 0, 2], [1, 2, 1]] / 12).")
+                "gives the 4 edge neighbours 1/6 each and the 4 corner neighbours 1/12 each.")
     if _matches_variant(actual, case, kernel=_EIGHT):
         return ("ū looks like the equal-weight mean of the 8 neighbours. The paper's weighted average "
-                "gives the 4 edge neighbours 1/6 each and the 4 corner neighbours 1/12 each "
-                "(kernel [[1, 2, 1], [2, 0, 2], [1, 2, 1]] / 12).")
+                "gives the 4 edge neighbours 1/6 each and the 4 corner neighbours 1/12 each.")
+    if _matches_variant(actual, case, kernel=_BOX):
+        return ("ū looks like the 3x3 box mean, which includes the pixel itself. The average is of the "
+                "8 neighbours only (the centre weighs 0): 1/6 for the edge neighbours, 1/12 for the corners.")
     return None
 
 
@@ -173,9 +567,9 @@ def _hint_fixed_iterations(actual, expected, case):
         if _pair_close(actual, _variant(I1, I2, case.kwargs["alpha"], count)):
             if abs(count - asked) == 1:
                 return (f"your function ran {count} iterations, but num_iter was {asked}: an off-by-one in "
-                        f"the loop. Use `for _ in range(num_iter):`.")
+                        f"the loop.")
             return (f"your function ran {count} iterations, but num_iter was {asked}: the loop must run "
-                    f"exactly num_iter times (`for _ in range(num_iter):`), not a fixed count.")
+                    f"exactly num_iter times, not a fixed count.")
     return None
 
 
@@ -183,6 +577,10 @@ def _hint_derivatives(actual, expected, case):
     if _matches_variant(actual, case, derivatives="first"):
         return ("your Ix and Iy use the first frame only. The paper averages the four first differences "
                 "of the 2x2x2 cube: two in I1 and two in I2.")
+    if _matches_variant(actual, case, derivatives="forward"):
+        return ("your derivatives look like plain forward differences of I1 and It = I2 - I1. The paper "
+                "averages four first differences over the 2x2x2 cube of both frames (hs_derivatives), so that "
+                "Ix, Iy and It are estimated at the same point.")
     if _matches_variant(actual, case, derivatives="central"):
         return ("your derivatives look like central differences (np.gradient) and a plain I2 - I1. "
                 "Use the paper's estimates: averages of first differences over the 2x2x2 cube, so that "
@@ -210,13 +608,26 @@ def _hint_update(actual, expected, case):
     return None
 
 
+def _hint_sweep(actual, expected, case):
+    # Only on small cases: the Gauss-Seidel variant runs pixel by pixel in Python.
+    if case.args[0].size <= 150 and case.kwargs["num_iter"] <= 40 and _matches_variant(actual, case, update="sweep"):
+        return ("you update U and V in place, pixel by pixel, so the average at a pixel already sees the new "
+                "values of the pixels before it (a Gauss-Seidel sweep). The Jacobi iteration computes ū and v̄ "
+                "for the whole image from the previous flow, then all the new values at once (into new arrays).")
+    return None
+
+
 def _hint_border(actual, expected, case):
+    if _matches_variant(actual, case, border="reflect101"):
+        return ("only the border differs, as with cv2.filter2D's default border (BORDER_REFLECT_101, which "
+                "mirrors the pixel inside the edge). Repeat the edge values instead: borderType="
+                "cv2.BORDER_REPLICATE, or np.pad's mode='edge'.")
     if _matches_variant(actual, case, border="wrap"):
         return ("at the border your average wraps around to the opposite side (np.roll). Repeat the edge "
-                "values instead: np.pad(U, 1, mode='edge').")
+                "values instead (np.pad's mode='edge').")
     if _matches_variant(actual, case, border="zero"):
         return ("at the border your average uses zeros outside the image, which pulls the flow towards 0 "
-                "there. Repeat the edge values instead: np.pad(U, 1, mode='edge').")
+                "there. Repeat the edge values instead (np.pad's mode='edge').")
     return None
 
 
@@ -226,8 +637,8 @@ def _hint_frame_border(actual, expected, case):
                        ("reflect", "reflects the frames at the last row and column")):
         if _matches_variant(actual, case, frame_border=mode):
             return (f"your derivatives at the last row and column are not the expected ones: the cube there {what}. "
-                    "Pad the frames by repeating their last row and column, "
-                    "np.pad(I, ((0, 1), (0, 1)), mode='edge'), so that there is no false gradient at the border.")
+                    "Pad the frames by repeating their last row and column (np.pad's mode='edge'), so that "
+                    "there is no false gradient at the border.")
     return None
 
 
@@ -238,8 +649,6 @@ def _hint_no_average(actual, expected, case):
                 "the flow to its neighbours.")
     return None
 
-
-# --------------------------------------------------------------------------- the check
 
 def _smooth_pair(shape, shift, seed):
     """A smooth random pattern and the same pattern moved by ``shift`` = (u, v), in grey levels."""
@@ -256,7 +665,11 @@ def _smooth_pair(shape, shift, seed):
 
 
 def horn_schunck(student):
-    """Check the student's ``horn_schunck(I1, I2, alpha, num_iter)`` -> ``(U, V)``."""
+    """Check the student's ``horn_schunck(I1, I2, alpha, num_iter)`` -> ``(U, V)``.
+
+    The student's ``hs_derivatives`` and ``hs_average``, if it calls them, are replaced by the
+    course's while the check runs: a mistake there is reported by their own checks.
+    """
     a1, a2 = _smooth_pair((10, 12), (0.4, -0.3), 0)
     b1, b2 = _smooth_pair((7, 13), (-0.2, 0.5), 1)
     c1, c2 = _smooth_pair((9, 9), (0.6, 0.0), 2)
@@ -281,9 +694,177 @@ def horn_schunck(student):
     ]
     return run_check("horn_schunck", student, _reference, cases,
                      compare=compare_tuple_of_arrays(("U", "V"), atol=ATOL, rtol=1e-7),
-                     hints=[_hint_shape, _hint_not_float, _hint_swapped, _hint_it_sign, _hint_alpha_not_squared,
-                            _hint_four_neighbour, _hint_fixed_iterations, _hint_derivatives, _hint_update,
-                            _hint_border, _hint_frame_border, _hint_no_average],
-                     forbidden=["cv2.calcOpticalFlowFarneback", "cv2.DISOpticalFlow_create", "cv2.DISOpticalFlow",
-                                "cv2.FarnebackOpticalFlow_create", "cv2.calcOpticalFlowPyrLK",
-                                "skimage.registration", "motionlab.flow"])
+                     hints=[_hint_shape, _hint_uint8, _hint_swapped, _hint_it_sign, _hint_alpha_not_squared,
+                            _hint_kernel, _hint_fixed_iterations, _hint_derivatives, _hint_update,
+                            _hint_border, _hint_frame_border, _hint_no_average, _hint_sweep],
+                     forbidden=_FROM_SCRATCH,
+                     stand_ins={"hs_derivatives": _cube_stand_in, "hs_average": _average_stand_in})
+
+
+# --------------------------------------------------------------------------- upsampling a flow
+
+_UPSAMPLE_MISTAKES = [
+    (dict(scale=False), "your flow has the right pattern but the vectors keep their coarse length. The flow must "
+                        "be scaled when the image is: a motion of 1 coarse pixel is 2 fine pixels after doubling."),
+    (dict(factors="x-for-both"), "U is right but V is scaled by the width's ratio. Scale U by the ratio of the "
+                                 "widths and V by the ratio of the heights: they differ when the shape is not "
+                                 "exactly doubled."),
+    (dict(factors="swapped"), "U and V are scaled by each other's ratio: U (along x, columns) by the ratio of the "
+                              "widths, V (along y, rows) by the ratio of the heights."),
+    (dict(factors="two"), "you scaled by 2 whatever the shapes. Scale by the ratio of the shapes (new width / "
+                          "old width for U, new height / old height for V); a pyramid need not halve exactly."),
+    (dict(interpolation=cv2.INTER_NEAREST), "your flow is resampled by nearest neighbour (blocks). Interpolate "
+                                            "bilinearly (cv2.INTER_LINEAR), so that the flow stays smooth."),
+]
+
+
+def _hint_upsample(actual, expected, case):
+    if not _is_pair(actual):
+        return None
+    U, V, shape = case.args
+    if any(np.shape(a) == (shape[1], shape[0]) for a in actual) and shape[0] != shape[1]:
+        return ("your arrays have the shape (width, height): cv2.resize takes the size as (width, height), "
+                "NumPy gives shapes as (height, width).")
+    for changes, message in _UPSAMPLE_MISTAKES:
+        if _pair_close(actual, _upsample_flow(U, V, shape, **changes)):
+            return message
+    from scipy import ndimage
+
+    zoomed = tuple(ndimage.zoom(np.asarray(F, dtype=np.float64), (shape[0] / U.shape[0], shape[1] / U.shape[1]),
+                                order=1) for F in (U, V))
+    if all(np.shape(a) == np.shape(z) for a, z in zip(actual, zoomed)):
+        fx, fy = shape[1] / U.shape[1], shape[0] / U.shape[0]
+        if _pair_close(actual, (zoomed[0] * fx, zoomed[1] * fy)):
+            return ("your resampling aligns the corner pixels (scipy.ndimage.zoom does). Align the pixel "
+                    "centres as an image pyramid does: cv2.resize with INTER_LINEAR, or sample the coarse "
+                    "flow at ((i + 0.5) h / H - 0.5, (j + 0.5) w / W - 0.5).")
+    return None
+
+
+def upsample_flow(student):
+    """Check the student's ``upsample_flow(U, V, shape)`` -> ``(U, V)`` of that shape."""
+    rng = np.random.default_rng(40)
+    U1, V1 = rng.normal(size=(3, 4)), rng.normal(size=(3, 4))
+    U2, V2 = rng.normal(size=(4, 5)), rng.normal(size=(4, 5))
+    cases = [
+        Case("a random 3x4 flow doubled to 6x8", (U1, V1, (6, 8))),
+        Case("a constant flow (1, -2) on 4x4, to 8x8: it becomes (2, -4)", (np.ones((4, 4)), np.full((4, 4), -2.0),
+                                                                            (8, 8))),
+        Case("a random 4x5 flow to 7x9 (not exactly doubled, as after an odd size)", (U2, V2, (7, 9))),
+        Case("a 3x4 flow to 6x12 (the width tripled, the height doubled)", (U1, V1, (6, 12))),
+        Case("the same shape: the flow unchanged", (U2, V2, (4, 5))),
+    ]
+    return run_check("upsample_flow", student, _upsample_flow, cases,
+                     compare=compare_tuple_of_arrays(("U", "V"), atol=1e-9), hints=[_hint_upsample],
+                     forbidden=_FLOW_SHORTCUTS)
+
+
+# --------------------------------------------------------------------------- one level with warping
+
+_LEVEL_MISTAKES = [
+    (dict(add=False), "your result is the last increment alone. Each warp solves for the motion that remains "
+                      "after the current flow; add it to the flow (U + dU, V + dV)."),
+    (dict(sign=-1.0), "you warped I2 by minus the flow. The backward warp samples I2 where each pixel of I1 "
+                      "went: at (x + U, y + V)."),
+    (dict(swap=True), "you warped with U and V swapped: U moves along x (columns), V along y (rows)."),
+    (dict(warp_first=True), "you warped the first frame. Warp the second frame by the flow, so that it comes "
+                            "back onto the first, and solve between I1 and the warped I2."),
+    (dict(cumulative=True), "you warped the already-warped frame again by the whole flow. Warp the original I2 "
+                            "by the current total flow at each warp."),
+]
+
+
+def _hint_level(actual, expected, case):
+    if not _is_pair(actual):
+        return None
+    if any(np.isnan(np.asarray(a, dtype=np.float64)).any() for a in actual):
+        return ("your flow has NaN: flow.warp marks the pixels that fall outside the image with NaN by default, "
+                "and HS spreads them. Pass fill=None, which repeats the border.")
+    I1, I2, U, V = case.args
+    alpha, num_iter, warps = case.kwargs["alpha"], case.kwargs["num_iter"], case.kwargs["warps"]
+    for changes, message in _LEVEL_MISTAKES:
+        if _pair_close(actual, _hs_level(I1, I2, U, V, alpha, num_iter, warps, **changes)):
+            return message
+    for count in sorted({1, 2, 3, warps + 1} - {warps}):
+        if _pair_close(actual, _hs_level(I1, I2, U, V, alpha, num_iter, count)):
+            return f"your function warped {count} times, but warps was {warps}."
+    return None
+
+
+def hs_level(student):
+    """Check the student's ``hs_level(I1, I2, U, V, alpha, num_iter, warps)`` -> ``(U, V)``.
+
+    The student's ``horn_schunck`` (and its pieces) are replaced by the course's while the check runs.
+    """
+    a1, a2 = _smooth_pair((12, 14), (1.6, -1.2), 50)
+    b1, b2 = _smooth_pair((10, 9), (-0.8, 1.4), 51)
+    near = (np.full(a1.shape, 1.5), np.full(a1.shape, -1.0))
+    cases = [
+        Case("a pattern moved by (1.6, -1.2), from the flow (1.5, -1.0), one warp", (a1, a2, *near),
+             dict(alpha=5.0, num_iter=20, warps=1)),
+        Case("the same from zero, three warps", (a1, a2, np.zeros(a1.shape), np.zeros(a1.shape)),
+             dict(alpha=5.0, num_iter=15, warps=3)),
+        Case("a 10x9 pair moved by (-0.8, 1.4), from (-0.5, 1.0), two warps",
+             (b1, b2, np.full(b1.shape, -0.5), np.full(b1.shape, 1.0)), dict(alpha=3.0, num_iter=10, warps=2)),
+        Case("zero warps: the flow unchanged", (b1, b2, np.full(b1.shape, 0.2), np.full(b1.shape, 0.1)),
+             dict(alpha=3.0, num_iter=10, warps=0)),
+    ]
+    return run_check("hs_level", student, _hs_level, cases,
+                     compare=compare_tuple_of_arrays(("U", "V"), atol=ATOL, rtol=1e-7), hints=[_hint_level],
+                     forbidden=_FLOW_SHORTCUTS,
+                     stand_ins={"horn_schunck": _hs_stand_in, "hs_derivatives": _cube_stand_in,
+                                "hs_average": _average_stand_in})
+
+
+# --------------------------------------------------------------------------- coarse to fine
+
+_PYRAMID_MISTAKES = [
+    (dict(fine_first=True), "your loop starts at the finest level. Coarse to fine starts at the smallest image, "
+                            "where the motion is below a pixel, and carries its flow down to the finer levels."),
+    (dict(same_pyramid=True), "both of your pyramids are built from the same frame; build one for I1 and one "
+                              "for I2."),
+    (dict(reduce="subsample"), "your pyramid takes every second pixel without blurring first; use cv2.pyrDown, "
+                               "which blurs before halving (without the blur, fine texture aliases)."),
+    (dict(scale_flow=False), "the flow is resized between levels but not scaled; upsample it with upsample_flow, "
+                             "which multiplies it by the ratio of the sizes."),
+]
+
+
+def _hint_pyramid(actual, expected, case):
+    if not _is_pair(actual):
+        return None
+    I1, I2 = case.args
+    kwargs = dict(case.kwargs)
+    for changes, message in _PYRAMID_MISTAKES:
+        if _pair_close(actual, _coarse_to_fine(I1, I2, **kwargs, **changes)):
+            return message
+    levels = kwargs.pop("levels")
+    for count in (levels - 1, levels + 1):
+        if count >= 1 and _pair_close(actual, _coarse_to_fine(I1, I2, levels=count, **kwargs)):
+            return (f"your pyramid has {count} levels, but levels was {levels}: levels counts the frames' own "
+                    f"size too, so the frames are reduced levels - 1 times.")
+    if _pair_close(actual, _coarse_to_fine(I1, I2, levels=levels, **kwargs, fixed_warps=3)):
+        return f"your function always warps 3 times; pass warps (here {case.kwargs['warps']}) on to hs_level."
+    return None
+
+
+def coarse_to_fine(student):
+    """Check the student's ``coarse_to_fine(I1, I2, levels, alpha, num_iter, warps)`` -> ``(U, V)``.
+
+    The student's ``upsample_flow`` and ``hs_level`` (and the pieces below them) are replaced by the
+    course's while the check runs.
+    """
+    a1, a2 = _smooth_pair((20, 24), (2.5, -1.5), 60)
+    b1, b2 = _smooth_pair((17, 22), (-1.8, 2.2), 61)
+    cases = [
+        Case("a 20x24 pattern moved by (2.5, -1.5), 3 levels", (a1, a2), dict(levels=3, alpha=5.0, num_iter=10,
+                                                                                warps=2)),
+        Case("an odd-sized 17x22 pair moved by (-1.8, 2.2), 2 levels, one warp", (b1, b2),
+             dict(levels=2, alpha=3.0, num_iter=8, warps=1)),
+        Case("levels=1: one level, from zero", (b1, b2), dict(levels=1, alpha=5.0, num_iter=8, warps=2)),
+    ]
+    return run_check("coarse_to_fine", student, _coarse_to_fine, cases,
+                     compare=compare_tuple_of_arrays(("U", "V"), atol=ATOL, rtol=1e-7), hints=[_hint_pyramid],
+                     forbidden=_FLOW_SHORTCUTS,
+                     stand_ins={"upsample_flow": _upsample_flow, "hs_level": _hs_level, "horn_schunck": _hs_stand_in,
+                                "hs_derivatives": _cube_stand_in, "hs_average": _average_stand_in})
