@@ -415,6 +415,100 @@ def test_hs_average_in_place_is_named():
         checks.hs_average(in_place)
 
 
+# --------------------------------------------------------------------------- the Jacobi iteration
+
+def make_iterate(*, power=2, kernel=WEIGHTED, mode="edge", ignore_start=False, sweep=False, gauss_seidel=False,
+                 plus_sign=False, filter2d_default=False, fixed=None):
+    """hs_iterate with (at most) one deliberate mistake."""
+    import cv2
+
+    def hs_iterate(Ix, Iy, It, alpha=5.0, num_iter=100, U0=None, V0=None):
+        D = alpha ** power + Ix ** 2 + Iy ** 2
+        U = np.zeros(Ix.shape) if U0 is None or ignore_start else U0.copy()
+        V = np.zeros(Ix.shape) if V0 is None or ignore_start else V0.copy()
+        count = num_iter if fixed is None else fixed
+        if sweep:
+            H, W = U.shape
+            for _ in range(count):
+                for i in range(H):
+                    for j in range(W):
+                        def mean(F):
+                            return sum(kernel[dy + 1, dx + 1] * F[min(max(i + dy, 0), H - 1), min(max(j + dx, 0), W - 1)]
+                                       for dy in (-1, 0, 1) for dx in (-1, 0, 1))
+                        ub, vb = mean(U), mean(V)
+                        r = (Ix[i, j] * ub + Iy[i, j] * vb + It[i, j]) / D[i, j]
+                        U[i, j], V[i, j] = ub - Ix[i, j] * r, vb - Iy[i, j] * r
+            return U, V
+        for _ in range(count):
+            if filter2d_default:
+                Ub, Vb = cv2.filter2D(U, -1, kernel), cv2.filter2D(V, -1, kernel)
+            else:
+                Ub, Vb = weighted_average(U, kernel, mode), weighted_average(V, kernel, mode)
+            r = (Ix * Ub + Iy * Vb + It) / D
+            sign = 1.0 if plus_sign else -1.0
+            U_new = Ub + sign * Ix * r
+            if gauss_seidel:
+                r = (Ix * U_new + Iy * Vb + It) / D
+            U, V = U_new, Vb + sign * Iy * r
+        return U, V
+
+    return hs_iterate
+
+
+def test_hs_iterate_correct_implementations_pass(capsys):
+    import cv2
+
+    def on_the_average_it_calls(Ix, Iy, It, alpha=5.0, num_iter=100, U0=None, V0=None):
+        U = np.zeros(Ix.shape) if U0 is None else np.array(U0, dtype=np.float64)
+        V = np.zeros(Ix.shape) if V0 is None else np.array(V0, dtype=np.float64)
+        for _ in range(num_iter):
+            Ub = cv2.filter2D(U, -1, WEIGHTED, borderType=cv2.BORDER_REPLICATE)
+            Vb = cv2.filter2D(V, -1, WEIGHTED, borderType=cv2.BORDER_REPLICATE)
+            # the 2x2 system of the Euler-Lagrange equations, solved by Cramer's rule
+            a11, a12, a22 = alpha ** 2 + Ix ** 2, Ix * Iy, alpha ** 2 + Iy ** 2
+            b1, b2 = alpha ** 2 * Ub - Ix * It, alpha ** 2 * Vb - Iy * It
+            det = a11 * a22 - a12 ** 2
+            U, V = (b1 * a22 - a12 * b2) / det, (a11 * b2 - a12 * b1) / det
+        return U, V
+
+    assert checks.hs_iterate(make_iterate()) == 8
+    assert checks.hs_iterate(on_the_average_it_calls) == 8
+    assert capsys.readouterr().out == "hs_iterate: 8 cases passed\n" * 2
+
+
+ITERATE_MISTAKES = [
+    ("alpha not squared", make_iterate(power=1), r"alpha where alpha² belongs"),
+    ("4-neighbour mean", make_iterate(kernel=np.array([[0, 1, 0], [1, 0, 1], [0, 1, 0]]) / 4.0), r"4 edge neighbours"),
+    ("3x3 box with the centre", make_iterate(kernel=np.ones((3, 3)) / 9), r"includes the pixel itself"),
+    ("cv2.filter2D's default border", make_iterate(filter2d_default=True), r"cv2.filter2D's default border"),
+    ("zero border", make_iterate(mode="constant"), r"zeros outside the image"),
+    ("U0 ignored", make_iterate(ignore_start=True), r"ignores U0 and V0"),
+    ("in-place sweep", make_iterate(sweep=True), r"Gauss-Seidel sweep"),
+    ("Gauss-Seidel v", make_iterate(gauss_seidel=True), r"your v uses the u of the same iteration"),
+    ("plus sign", make_iterate(plus_sign=True), r"wrong sign"),
+    ("fixed 100 iterations", make_iterate(fixed=100), r"ran 100 iterations"),
+]
+
+
+@pytest.mark.parametrize("wrong, hint", [(w, h) for _, w, h in ITERATE_MISTAKES], ids=[n for n, _, _ in ITERATE_MISTAKES])
+def test_hs_iterate_mistakes_get_their_hint(wrong, hint):
+    with pytest.raises(AssertionError, match=hint):
+        checks.hs_iterate(wrong)
+
+
+def test_horn_schunck_from_the_students_pieces_passes(capsys):
+    """The notebook's two-line horn_schunck: the check's stand-ins supply the pieces."""
+    import types
+
+    def horn_schunck(I1, I2, alpha=5.0, num_iter=100):
+        return hs_iterate(*hs_derivatives(I1, I2), alpha, num_iter)  # noqa: F821
+
+    student = types.FunctionType(horn_schunck.__code__, {"hs_iterate": None, "hs_derivatives": None},
+                                 "horn_schunck", horn_schunck.__defaults__)
+    assert checks.horn_schunck(student) == 10
+    assert capsys.readouterr().out == "horn_schunck: 10 cases passed\n"
+
+
 # --------------------------------------------------------------------------- the energy
 
 def make_energy(*, factor=0.5, power=2, weights=WEIGHTED, mode="edge", forward=False, it_sign=1.0, with_v=True):
@@ -571,46 +665,59 @@ def test_upsample_flow_corner_aligned_zoom_is_named():
 
 # --------------------------------------------------------------------------- one level, and the pyramid
 
-def make_level(*, add=True, sign=1.0, swap=False, warp_first=False, fill=None, fixed_warps=None):
+def make_level(*, adjust=True, warm=True, increment=False, median=5, median_last=False, order=3, sign=1.0,
+               swap=False, warp_first=False, fill=None, fixed_warps=None, median_with="scipy"):
+    """hs_level with (at most) one deliberate mistake; it calls hs_derivatives and hs_iterate by name."""
+    import cv2
+    from scipy import ndimage
+
     from motionlab import flow
 
     def hs_level(I1, I2, U, V, alpha=5.0, num_iter=100, warps=3):
-        for _ in range(warps if fixed_warps is None else fixed_warps):
+        count = warps if fixed_warps is None else fixed_warps
+        for k in range(count):
             a, b = (V, U) if swap else (U, V)
             kwargs = {} if fill == "default" else {"fill": None}
-            if warp_first:
-                dU, dV = horn_schunck(flow.warp(I1, sign * a, sign * b, **kwargs), I2, alpha, num_iter)  # noqa: F821
+            source = I1 if warp_first else I2
+            warped = flow.warp(source, sign * a, sign * b, order=order, **kwargs)
+            Ix, Iy, It = hs_derivatives(I1, warped)  # noqa: F821 - the course's stands in
+            if increment:
+                dU, dV = hs_iterate(Ix, Iy, It, alpha, num_iter)  # noqa: F821
+                U, V = U + dU, V + dV
             else:
-                dU, dV = horn_schunck(I1, flow.warp(I2, sign * a, sign * b, **kwargs), alpha, num_iter)  # noqa: F821
-            U, V = (U + dU, V + dV) if add else (dU, dV)
+                if adjust:
+                    It = It - Ix * U - Iy * V
+                U, V = hs_iterate(Ix, Iy, It, alpha, num_iter, U if warm else None, V if warm else None)  # noqa: F821
+            if median > 1 and (not median_last or k == count - 1):
+                if median_with == "cv2":
+                    U = cv2.medianBlur(U.astype(np.float32), median).astype(np.float64)
+                    V = cv2.medianBlur(V.astype(np.float32), median).astype(np.float64)
+                else:
+                    U = ndimage.median_filter(U, size=median, mode="nearest")
+                    V = ndimage.median_filter(V, size=median, mode="nearest")
         return U, V
 
     import types
 
-    # horn_schunck is looked up in the globals, where the check's stand-in replaces this broken one
-    return types.FunctionType(hs_level.__code__, {**hs_level.__globals__, "horn_schunck": lambda *a: None},
-                              "hs_level", hs_level.__defaults__, hs_level.__closure__)
+    # the helpers are looked up in the globals, where the check's stand-ins replace these broken ones
+    namespace = {**hs_level.__globals__, "hs_derivatives": None, "hs_iterate": None}
+    return types.FunctionType(hs_level.__code__, namespace, "hs_level", hs_level.__defaults__, hs_level.__closure__)
 
 
 def test_hs_level_correct_implementations_pass(capsys):
-    from scipy import ndimage
-
-    def with_map_coordinates(I1, I2, U, V, alpha=5.0, num_iter=100, warps=3):
-        ys, xs = np.mgrid[0:I1.shape[0], 0:I1.shape[1]].astype(np.float64)
-        for _ in range(warps):
-            warped = ndimage.map_coordinates(np.asarray(I2, dtype=np.float64), [ys + V, xs + U], order=1,
-                                             mode="nearest")
-            dU, dV = make_hs()(I1, warped, alpha, num_iter)
-            U, V = U + dU, V + dV
-        return U, V
-
     assert checks.hs_level(make_level()) == 4
-    assert checks.hs_level(with_map_coordinates) == 4
+    assert checks.hs_level(make_level(median_with="cv2")) == 4
     assert capsys.readouterr().out == "hs_level: 4 cases passed\n" * 2
 
 
 LEVEL_MISTAKES = [
-    ("increment not added", make_level(add=False), r"last increment alone"),
+    ("It not moved by Ix U + Iy V", make_level(adjust=False), r"move Ix U \+ Iy V into It"),
+    ("iteration from zero", make_level(warm=False), r"starts from zero"),
+    ("increment from zero, added", make_level(increment=True), r"smoothness term acts on the increment"),
+    ("no median", make_level(median=1), r"no median filter"),
+    ("3x3 median", make_level(median=3), r"3x3"),
+    ("median once at the end", make_level(median_last=True), r"once, after the last warp"),
+    ("bilinear warp", make_level(order=1), r"bilinearly"),
     ("warp by minus the flow", make_level(sign=-1.0), r"minus the flow"),
     ("U and V swapped in the warp", make_level(swap=True), r"U and V swapped"),
     ("the first frame warped", make_level(warp_first=True), r"warped the first frame"),
@@ -705,6 +812,7 @@ def test_coarse_to_fine_reference_finds_a_large_translation():
 
 
 CORRECT = {
+    "hs_iterate": make_iterate(),
     "hs_derivatives": make_derivatives(),
     "hs_average": weighted_average,
     "horn_schunck_energy": make_energy(),

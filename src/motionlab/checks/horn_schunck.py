@@ -24,8 +24,8 @@ import numpy as np
 
 from ._core import Case, close, compare_arrays, compare_tuple_of_arrays, run_check
 
-__all__ = ["hs_derivatives", "hs_average", "horn_schunck_energy", "horn_schunck", "upsample_flow", "hs_level",
-           "coarse_to_fine"]
+__all__ = ["hs_derivatives", "hs_average", "horn_schunck_energy", "hs_iterate", "horn_schunck", "upsample_flow",
+           "hs_level", "coarse_to_fine"]
 
 ATOL = 1e-6
 
@@ -112,20 +112,20 @@ def _sweep(Ix, Iy, It, denominator, U, V, num_iter):
     return U, V
 
 
-def _variant(I1, I2, alpha, num_iter, *, alpha_power=2, kernel=_WEIGHTED, it_sign=1.0, derivatives="cube",
-             border="edge", use_average=True, update="jacobi", update_sign=-1.0, frame_border="edge"):
-    """Horn-Schunck with one thing changed, for recognising a mistake (the defaults: the paper's method).
+def _jacobi(Ix, Iy, It, alpha, num_iter, U0=None, V0=None, *, alpha_power=2, kernel=_WEIGHTED, border="edge",
+            use_average=True, update="jacobi", update_sign=-1.0, warm=True):
+    """The Jacobi iteration with one thing changed, for recognising a mistake (the defaults: the paper's).
 
     ``update``: "jacobi" (the paper), "gauss-seidel" (v's residual uses the u just computed),
     "sweep" (in place, pixel by pixel: each average sees the pixels already updated) or
     "residual-from-previous" (the residual uses the previous u, v instead of their averages).
     ``update_sign``: -1 for u = ū - Ix r (the paper), +1 for the wrong u = ū + Ix r.
+    ``warm=False`` ignores the initial flow (starts from zero).
     """
-    Ix, Iy, It = _derivatives(I1, I2, derivatives, frame_border)
-    It = it_sign * It
+    Ix, Iy, It = (np.asarray(d, dtype=np.float64) for d in (Ix, Iy, It))
     denominator = alpha ** alpha_power + Ix ** 2 + Iy ** 2
-    U = np.zeros_like(Ix)
-    V = np.zeros_like(Ix)
+    U = np.array(U0, dtype=np.float64) if U0 is not None and warm else np.zeros_like(Ix)
+    V = np.array(V0, dtype=np.float64) if V0 is not None and warm else np.zeros_like(Ix)
     if update == "sweep":
         return _sweep(Ix, Iy, It, denominator, U, V, num_iter)
     for _ in range(num_iter):
@@ -140,6 +140,17 @@ def _variant(I1, I2, alpha, num_iter, *, alpha_power=2, kernel=_WEIGHTED, it_sig
             residual = (Ix * U_new + Iy * Vbar + It) / denominator
         U, V = U_new, Vbar + update_sign * Iy * residual
     return U, V
+
+
+def _variant(I1, I2, alpha, num_iter, *, it_sign=1.0, derivatives="cube", frame_border="edge", **changes):
+    """Horn-Schunck from two frames with one thing changed (see :func:`_jacobi` for the iteration's)."""
+    Ix, Iy, It = _derivatives(I1, I2, derivatives, frame_border)
+    return _jacobi(Ix, Iy, it_sign * It, alpha, num_iter, **changes)
+
+
+def _iterate_stand_in(Ix, Iy, It, alpha=5.0, num_iter=100, U0=None, V0=None):
+    """The course's hs_iterate, standing in for the student's while a later exercise is checked."""
+    return _jacobi(Ix, Iy, It, alpha, num_iter, U0, V0)
 
 
 def _hs_stand_in(I1, I2, alpha=5.0, num_iter=100):
@@ -169,34 +180,43 @@ def _upsample_flow(U, V, shape, *, interpolation=cv2.INTER_LINEAR, scale=True, f
     return U2 * fx, V2 * fy
 
 
-def _warp(image, U, V, sign=1.0, fill=None):
-    """Bilinear backward warp, ``image`` sampled at (x + sign U, y + sign V), border repeated."""
+def _warp(image, U, V, sign=1.0, order=3, fill=None):
+    """Backward warp, ``image`` sampled at (x + sign U, y + sign V), bicubic, border repeated."""
     from motionlab import flow
 
     return flow.warp(image, sign * np.asarray(U, dtype=np.float64), sign * np.asarray(V, dtype=np.float64),
-                     order=1, fill=fill)
+                     order=order, fill=fill)
 
 
-def _hs_level(I1, I2, U, V, alpha=5.0, num_iter=100, warps=3, *, sign=1.0, swap=False, add=True, warp_first=False,
-              cumulative=False, fill=None):
-    """One coarse-to-fine level: ``warps`` times, warp I2 by the flow, solve for the increment, add it.
+def _median(F, size=5):
+    from scipy import ndimage
+
+    return ndimage.median_filter(F, size=size, mode="nearest") if size > 1 else F
+
+
+def _hs_level(I1, I2, U, V, alpha=5.0, num_iter=100, warps=3, *, sign=1.0, swap=False, order=3, adjust_it=True,
+              warm=True, increment=False, median=5, median_last=False, warp_first=False):
+    """One coarse-to-fine level: ``warps`` times, warp I2 by the flow, linearise around it, iterate, median.
 
     The reference of ``hs_level``; the keywords make its usual mistakes.
     """
     U, V = np.array(U, dtype=np.float64), np.array(V, dtype=np.float64)
     I1, I2 = np.asarray(I1, dtype=np.float64), np.asarray(I2, dtype=np.float64)
-    warped = I2
-    for _ in range(warps):
+    for k in range(warps):
         a, b = (V, U) if swap else (U, V)
-        if warp_first:
-            I1w, target = _warp(I1, a, b, sign, fill), I2
-            dU, dV = _hs_stand_in(I1w, target, alpha, num_iter)
-        elif cumulative:  # the previous warp warped again, by the whole flow
-            warped = _warp(warped, a, b, sign, fill)
-            dU, dV = _hs_stand_in(I1, warped, alpha, num_iter)
+        if warp_first:  # the first frame warped in place of the second
+            Ix, Iy, It = _derivatives(I1, _warp(I1, a, b, sign, order))
         else:
-            dU, dV = _hs_stand_in(I1, _warp(I2, a, b, sign, fill), alpha, num_iter)
-        U, V = (U + dU, V + dV) if add else (dU, dV)
+            Ix, Iy, It = _derivatives(I1, _warp(I2, a, b, sign, order))
+        if increment:  # the increment alone, from zero, smoothness on the increment, then added
+            dU, dV = _jacobi(Ix, Iy, It, alpha, num_iter)
+            U, V = U + dU, V + dV
+        else:
+            if adjust_it:  # Ix (u - U) + Iy (v - V) + It = 0: the constant part moves into It
+                It = It - Ix * U - Iy * V
+            U, V = _jacobi(Ix, Iy, It, alpha, num_iter, U, V, warm=warm)
+        if not median_last or k == warps - 1:
+            U, V = _median(U, median), _median(V, median)
     return U, V
 
 
@@ -234,10 +254,25 @@ def _pair_close(actual, expected, atol=ATOL) -> bool:
     return isinstance(actual, (tuple, list)) and close(tuple(actual), tuple(expected), atol=atol, rtol=1e-7)
 
 
-def _matches_variant(actual, case, **changes) -> bool:
+def _run_variant(case, num_iter=None, **changes):
+    """The case run with a changed method: two frames (horn_schunck) or three derivatives (hs_iterate)."""
     kwargs = dict(case.kwargs)
-    I1, I2 = case.args
-    return _pair_close(actual, _variant(I1, I2, kwargs["alpha"], kwargs["num_iter"], **changes))
+    count = kwargs.pop("num_iter") if num_iter is None else num_iter
+    kwargs.pop("num_iter", None)
+    alpha = kwargs.pop("alpha")
+    if len(case.args) == 3:
+        Ix, Iy, It = case.args
+        if changes.pop("it_sign", 1.0) < 0:
+            It = -It
+        if changes.keys() & {"derivatives", "frame_border"}:
+            return None
+        return _jacobi(Ix, Iy, It, alpha, count, kwargs.get("U0"), kwargs.get("V0"), **changes)
+    return _variant(*case.args, alpha, count, **changes)
+
+
+def _matches_variant(actual, case, **changes) -> bool:
+    expected = _run_variant(case, **changes)
+    return expected is not None and _pair_close(actual, expected)
 
 
 def _is_pair(actual, n=2) -> bool:
@@ -559,12 +594,11 @@ def _hint_kernel(actual, expected, case):
 
 def _hint_fixed_iterations(actual, expected, case):
     asked = case.kwargs["num_iter"]
-    I1, I2 = case.args
     candidates = sorted({1, 2, 3, 4, 5, 8, 10, 15, 20, 25, 30, 50, 100, 200, 500, 1000, asked - 1, asked + 1} - {asked})
     for count in candidates:
         if count < 0:
             continue
-        if _pair_close(actual, _variant(I1, I2, case.kwargs["alpha"], count)):
+        if _pair_close(actual, _run_variant(case, num_iter=count)):
             if abs(count - asked) == 1:
                 return (f"your function ran {count} iterations, but num_iter was {asked}: an off-by-one in "
                         f"the loop.")
@@ -610,7 +644,8 @@ def _hint_update(actual, expected, case):
 
 def _hint_sweep(actual, expected, case):
     # Only on small cases: the Gauss-Seidel variant runs pixel by pixel in Python.
-    if case.args[0].size <= 150 and case.kwargs["num_iter"] <= 40 and _matches_variant(actual, case, update="sweep"):
+    if np.size(case.args[0]) <= 150 and case.kwargs["num_iter"] <= 40 and _matches_variant(actual, case,
+                                                                                              update="sweep"):
         return ("you update U and V in place, pixel by pixel, so the average at a pixel already sees the new "
                 "values of the pixels before it (a Gauss-Seidel sweep). The Jacobi iteration computes ū and v̄ "
                 "for the whole image from the previous flow, then all the new values at once (into new arrays).")
@@ -664,6 +699,47 @@ def _smooth_pair(shape, shift, seed):
     return pattern(x, y), pattern(x - shift[0], y - shift[1])
 
 
+def _iterate_reference(Ix, Iy, It, alpha=5.0, num_iter=100, U0=None, V0=None):
+    from motionlab import flow
+
+    return flow.hs_iterate(Ix, Iy, It, alpha=alpha, num_iter=num_iter, U0=U0, V0=V0, dtype=np.float64)
+
+
+def _hint_warm_start(actual, expected, case):
+    if case.kwargs.get("U0") is not None and _matches_variant(actual, case, warm=False):
+        return "your iteration starts from zero and ignores U0 and V0: start from the flow they give."
+    return None
+
+
+def hs_iterate(student):
+    """Check the student's ``hs_iterate(Ix, Iy, It, alpha, num_iter, U0, V0)`` -> ``(U, V)``.
+
+    The student's ``hs_average``, if it calls it, is replaced by the course's while the check runs.
+    """
+    frames = [_smooth_pair((10, 12), (0.4, -0.3), 70), _smooth_pair((7, 13), (-0.2, 0.5), 71),
+              _smooth_pair((8, 11), (0.3, 0.2), 72)]
+    (a, b, c) = (_derivatives(*pair) for pair in frames)
+    rng = np.random.default_rng(73)
+    U0, V0 = rng.normal(size=a[0].shape), rng.normal(size=a[0].shape)
+    cases = [
+        Case("the derivatives of a 10x12 pattern moved by (0.4, -0.3), alpha=10, num_iter=7", a,
+             dict(alpha=10.0, num_iter=7)),
+        Case("a non-square 7x13 pair, alpha=3, num_iter=13", b, dict(alpha=3.0, num_iter=13)),
+        Case("alpha=0.5 (below 1, where alpha and alpha² differ the other way), num_iter=9", c,
+             dict(alpha=0.5, num_iter=9)),
+        Case("num_iter=0 returns the initial flow, zero", a, dict(alpha=10.0, num_iter=0)),
+        Case("num_iter=1, a single Jacobi step", b, dict(alpha=2.0, num_iter=1)),
+        Case("a warm start from a random flow (U0, V0), num_iter=5", a, dict(alpha=4.0, num_iter=5, U0=U0, V0=V0)),
+        Case("num_iter=0 from (U0, V0) returns them", a, dict(alpha=4.0, num_iter=0, U0=U0, V0=V0)),
+        Case("num_iter=37, alpha=20", a, dict(alpha=20.0, num_iter=37)),
+    ]
+    return run_check("hs_iterate", student, _iterate_reference, cases,
+                     compare=compare_tuple_of_arrays(("U", "V"), atol=ATOL, rtol=1e-7),
+                     hints=[_hint_swapped, _hint_alpha_not_squared, _hint_kernel, _hint_warm_start,
+                            _hint_fixed_iterations, _hint_update, _hint_border, _hint_no_average, _hint_sweep],
+                     forbidden=_FROM_SCRATCH, stand_ins={"hs_average": _average_stand_in})
+
+
 def horn_schunck(student):
     """Check the student's ``horn_schunck(I1, I2, alpha, num_iter)`` -> ``(U, V)``.
 
@@ -698,7 +774,8 @@ def horn_schunck(student):
                             _hint_kernel, _hint_fixed_iterations, _hint_derivatives, _hint_update,
                             _hint_border, _hint_frame_border, _hint_no_average, _hint_sweep],
                      forbidden=_FROM_SCRATCH,
-                     stand_ins={"hs_derivatives": _cube_stand_in, "hs_average": _average_stand_in})
+                     stand_ins={"hs_derivatives": _cube_stand_in, "hs_average": _average_stand_in,
+                                "hs_iterate": _iterate_stand_in})
 
 
 # --------------------------------------------------------------------------- upsampling a flow
@@ -762,15 +839,26 @@ def upsample_flow(student):
 # --------------------------------------------------------------------------- one level with warping
 
 _LEVEL_MISTAKES = [
-    (dict(add=False), "your result is the last increment alone. Each warp solves for the motion that remains "
-                      "after the current flow; add it to the flow (U + dU, V + dV)."),
+    (dict(adjust_it=False), "your It is the difference I2w - I1 alone, but the iteration solves for the whole flow "
+                            "(u, v), started from (U, V). Linearised around (U, V) the constraint is "
+                            "Ix (u - U) + Iy (v - V) + It = 0: move Ix U + Iy V into It."),
+    (dict(warm=False), "your iteration starts from zero. Start it from the current flow (U0=U, V0=V): the level "
+                       "refines the flow it was given."),
+    (dict(increment=True), "you solve for the increment from zero and add it, so the smoothness term acts on the "
+                           "increment. Iterate on the whole flow (It - Ix U - Iy V, started from U, V), so that the "
+                           "flow itself is smooth."),
+    (dict(median=1), "there is no median filter. After each warp, filter U and V with a 5x5 median (border "
+                     "repeated): it removes the outliers that each warp adds."),
+    (dict(median=3), "your median filter is 3x3; use 5x5."),
+    (dict(median_last=True), "you apply the median filter once, after the last warp. Apply it after each warp, so "
+                             "that the next warp starts from a flow without outliers."),
+    (dict(order=1), "your warp interpolates bilinearly. Use bicubic interpolation (order=3): bilinear blurs the "
+                    "warped frame, which then no longer matches I1 in its fine detail."),
     (dict(sign=-1.0), "you warped I2 by minus the flow. The backward warp samples I2 where each pixel of I1 "
                       "went: at (x + U, y + V)."),
     (dict(swap=True), "you warped with U and V swapped: U moves along x (columns), V along y (rows)."),
     (dict(warp_first=True), "you warped the first frame. Warp the second frame by the flow, so that it comes "
-                            "back onto the first, and solve between I1 and the warped I2."),
-    (dict(cumulative=True), "you warped the already-warped frame again by the whole flow. Warp the original I2 "
-                            "by the current total flow at each warp."),
+                            "back onto the first, and take the derivatives between I1 and the warped I2."),
 ]
 
 
@@ -779,28 +867,33 @@ def _hint_level(actual, expected, case):
         return None
     if any(np.isnan(np.asarray(a, dtype=np.float64)).any() for a in actual):
         return ("your flow has NaN: flow.warp marks the pixels that fall outside the image with NaN by default, "
-                "and HS spreads them. Pass fill=None, which repeats the border.")
+                "and the iteration spreads them. Pass fill=None, which repeats the border.")
     I1, I2, U, V = case.args
     alpha, num_iter, warps = case.kwargs["alpha"], case.kwargs["num_iter"], case.kwargs["warps"]
     for changes, message in _LEVEL_MISTAKES:
-        if _pair_close(actual, _hs_level(I1, I2, U, V, alpha, num_iter, warps, **changes)):
+        if _pair_close(actual, _hs_level(I1, I2, U, V, alpha, num_iter, warps, **changes), atol=_LEVEL_ATOL):
             return message
-    for count in sorted({1, 2, 3, warps + 1} - {warps}):
-        if _pair_close(actual, _hs_level(I1, I2, U, V, alpha, num_iter, count)):
+    for count in sorted({0, 1, 2, 3, warps + 1} - {warps}):
+        if _pair_close(actual, _hs_level(I1, I2, U, V, alpha, num_iter, count), atol=_LEVEL_ATOL):
             return f"your function warped {count} times, but warps was {warps}."
     return None
+
+
+# cv2.medianBlur works in float32: allow its rounding
+_LEVEL_ATOL = 1e-5
 
 
 def hs_level(student):
     """Check the student's ``hs_level(I1, I2, U, V, alpha, num_iter, warps)`` -> ``(U, V)``.
 
-    The student's ``horn_schunck`` (and its pieces) are replaced by the course's while the check runs.
+    The student's ``hs_derivatives`` and ``hs_iterate`` are replaced by the course's while the check runs.
     """
     a1, a2 = _smooth_pair((12, 14), (1.6, -1.2), 50)
     b1, b2 = _smooth_pair((10, 9), (-0.8, 1.4), 51)
-    near = (np.full(a1.shape, 1.5), np.full(a1.shape, -1.0))
+    rng = np.random.default_rng(52)
+    near = (1.5 + 0.1 * rng.normal(size=a1.shape), -1.0 + 0.1 * rng.normal(size=a1.shape))
     cases = [
-        Case("a pattern moved by (1.6, -1.2), from the flow (1.5, -1.0), one warp", (a1, a2, *near),
+        Case("a pattern moved by (1.6, -1.2), from a noisy flow near (1.5, -1.0), one warp", (a1, a2, *near),
              dict(alpha=5.0, num_iter=20, warps=1)),
         Case("the same from zero, three warps", (a1, a2, np.zeros(a1.shape), np.zeros(a1.shape)),
              dict(alpha=5.0, num_iter=15, warps=3)),
@@ -810,10 +903,10 @@ def hs_level(student):
              dict(alpha=3.0, num_iter=10, warps=0)),
     ]
     return run_check("hs_level", student, _hs_level, cases,
-                     compare=compare_tuple_of_arrays(("U", "V"), atol=ATOL, rtol=1e-7), hints=[_hint_level],
+                     compare=compare_tuple_of_arrays(("U", "V"), atol=_LEVEL_ATOL, rtol=1e-6), hints=[_hint_level],
                      forbidden=_FLOW_SHORTCUTS,
-                     stand_ins={"horn_schunck": _hs_stand_in, "hs_derivatives": _cube_stand_in,
-                                "hs_average": _average_stand_in})
+                     stand_ins={"hs_iterate": _iterate_stand_in, "horn_schunck": _hs_stand_in,
+                                "hs_derivatives": _cube_stand_in, "hs_average": _average_stand_in})
 
 
 # --------------------------------------------------------------------------- coarse to fine
@@ -836,14 +929,14 @@ def _hint_pyramid(actual, expected, case):
     I1, I2 = case.args
     kwargs = dict(case.kwargs)
     for changes, message in _PYRAMID_MISTAKES:
-        if _pair_close(actual, _coarse_to_fine(I1, I2, **kwargs, **changes)):
+        if _pair_close(actual, _coarse_to_fine(I1, I2, **kwargs, **changes), atol=_LEVEL_ATOL):
             return message
     levels = kwargs.pop("levels")
     for count in (levels - 1, levels + 1):
-        if count >= 1 and _pair_close(actual, _coarse_to_fine(I1, I2, levels=count, **kwargs)):
+        if count >= 1 and _pair_close(actual, _coarse_to_fine(I1, I2, levels=count, **kwargs), atol=_LEVEL_ATOL):
             return (f"your pyramid has {count} levels, but levels was {levels}: levels counts the frames' own "
                     f"size too, so the frames are reduced levels - 1 times.")
-    if _pair_close(actual, _coarse_to_fine(I1, I2, levels=levels, **kwargs, fixed_warps=3)):
+    if _pair_close(actual, _coarse_to_fine(I1, I2, levels=levels, **kwargs, fixed_warps=3), atol=_LEVEL_ATOL):
         return f"your function always warps 3 times; pass warps (here {case.kwargs['warps']}) on to hs_level."
     return None
 
@@ -864,7 +957,8 @@ def coarse_to_fine(student):
         Case("levels=1: one level, from zero", (b1, b2), dict(levels=1, alpha=5.0, num_iter=8, warps=2)),
     ]
     return run_check("coarse_to_fine", student, _coarse_to_fine, cases,
-                     compare=compare_tuple_of_arrays(("U", "V"), atol=ATOL, rtol=1e-7), hints=[_hint_pyramid],
+                     compare=compare_tuple_of_arrays(("U", "V"), atol=_LEVEL_ATOL, rtol=1e-6), hints=[_hint_pyramid],
                      forbidden=_FLOW_SHORTCUTS,
                      stand_ins={"upsample_flow": _upsample_flow, "hs_level": _hs_level, "horn_schunck": _hs_stand_in,
+                                "hs_iterate": _iterate_stand_in,
                                 "hs_derivatives": _cube_stand_in, "hs_average": _average_stand_in})
