@@ -1,20 +1,25 @@
 """Checks for unit 4, Horn-Schunck: the method from its pieces, then coarse to fine.
 
-The exercises build on each other: ``hs_derivatives`` (the paper's cube) and ``hs_average``
-(the 1/6-1/12 average), ``horn_schunck_energy`` (the discrete energy), ``horn_schunck`` (the
-Jacobi iteration), ``upsample_flow`` (a flow carried to a finer level), ``hs_level`` (one level
-with warping) and ``coarse_to_fine`` (the pyramid). A check of a function that calls an earlier
-exercise runs it with this module's own versions standing in for the earlier ones, so one
-mistake is reported once, where it is.
+The exercises build on each other: ``hs_derivatives`` (the paper's cube), ``hs_average`` (the
+1/6-1/12 average), ``horn_schunck_energy`` (the discrete energy), ``hs_iterate`` (the Jacobi
+iteration), ``horn_schunck`` (the paper's method from those pieces), ``upsample_flow`` (a flow
+carried to a finer level), ``hs_level`` (one level: warp, linearise around the flow, iterate,
+median) and ``coarse_to_fine`` (the pyramid). A check of a function that calls an earlier exercise
+runs it with this module's own versions standing in for the earlier ones (they are not the
+library's, which the from-scratch exercises may not call), so one mistake is reported once, where
+it is.
 
-The hints recognise the typical mistakes by recomputing them: each one is a variant of the
-method (α for α², the plain 4-neighbour mean, the sign of It, ...) run on the case's inputs,
-and the hint speaks when the student's result equals that variant.
+The hints recognise the typical mistakes by recomputing them: each one is a variant of the method
+(α for α², the plain 4-neighbour mean, cv2.filter2D's default border, an in-place sweep, the sign
+of It, ...) run on the case's inputs, and the hint speaks when the student's result equals that
+variant.
 
-``_upsample_flow``, ``_hs_level`` and ``_coarse_to_fine`` below are the references of the last
-three exercises. The library has no public function for them yet (its pyramid is internal to
-``flow.horn_schunck``); ``_upsample_flow`` is to be replaced by the library's public flow
-upsampler once the coarse-to-fine refactor provides one.
+The first five checks compare with the library's public ``flow.hs_derivatives``,
+``flow.hs_average``, ``flow.horn_schunck_energy``, ``flow.hs_iterate`` and ``flow.horn_schunck``.
+The library has no public function for the last three (its pyramid is internal to
+``flow.horn_schunck``), so their references are written here from public pieces
+(``_upsample_flow``, ``_hs_level``, ``_coarse_to_fine``, on ``flow.warp``); ``_upsample_flow`` is
+to be replaced by the library's public flow upsampler once the coarse-to-fine refactor has one.
 """
 
 from __future__ import annotations
@@ -28,6 +33,8 @@ __all__ = ["hs_derivatives", "hs_average", "horn_schunck_energy", "hs_iterate", 
            "hs_level", "coarse_to_fine"]
 
 ATOL = 1e-6
+# hs_level and coarse_to_fine: cv2.medianBlur works in float32, so allow its rounding
+_LEVEL_ATOL = 1e-5
 
 _WEIGHTED = np.array([[1, 2, 1], [2, 0, 2], [1, 2, 1]], dtype=np.float64) / 12.0
 _FOUR = np.array([[0, 1, 0], [1, 0, 1], [0, 1, 0]], dtype=np.float64) / 4.0
@@ -877,10 +884,6 @@ def _hint_level(actual, expected, case):
         if _pair_close(actual, _hs_level(I1, I2, U, V, alpha, num_iter, count), atol=_LEVEL_ATOL):
             return f"your function warped {count} times, but warps was {warps}."
     return None
-
-
-# cv2.medianBlur works in float32: allow its rounding
-_LEVEL_ATOL = 1e-5
 
 
 def hs_level(student):
