@@ -56,6 +56,19 @@ def ma_window_one_short(path, radius):
     return out
 
 
+def ma_no_single_sample_guard(path, radius):
+    """The line fit everywhere: a window of one sample has a zero variance, and 0 / 0 is NaN."""
+    path = np.asarray(path, dtype=float)
+    T, out = len(path), np.empty_like(np.asarray(path, dtype=float))
+    for t in range(T):
+        s = np.arange(max(0, t - radius), min(T, t + radius + 1), dtype=float)
+        window = path[int(s[0]):int(s[-1]) + 1]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            slope = ((s - s.mean())[:, None] * (window - window.mean(axis=0))).sum(axis=0) / ((s - s.mean()) ** 2).sum()
+        out[t] = window.mean(axis=0) + slope * (t - s.mean())
+    return out
+
+
 def test_moving_average_passes_a_correct_implementation(capsys):
     checks.moving_average(good_moving_average)
     assert capsys.readouterr().out == "moving_average: 6 cases passed\n"
@@ -66,6 +79,7 @@ def test_moving_average_passes_a_correct_implementation(capsys):
     (ma_narrow, "radius"),
     (ma_first_column_only, "only the first column"),
     (ma_window_one_short, r"stops one sample short"),
+    (ma_no_single_sample_guard, "a single sample"),
     (lambda path, radius: __import__("motionlab.stabilize", fromlist=["x"]).moving_average(path, radius),
      "calls motionlab.stabilize"),
 ])
@@ -120,6 +134,16 @@ def _intersection(a, b):
     return iw * ih
 
 
+def iou_edges_as_corners(a, b):
+    """The intersection's edges read as corners (min(x2_a, x2_b)), the areas as w * h."""
+    a = np.asarray(a, float).reshape(-1, 4)
+    b = np.asarray(b, float).reshape(-1, 4)
+    iw = np.clip(np.minimum(a[:, None, 2], b[None, :, 2]) - np.maximum(a[:, None, 0], b[None, :, 0]), 0, None)
+    ih = np.clip(np.minimum(a[:, None, 3], b[None, :, 3]) - np.maximum(a[:, None, 1], b[None, :, 1]), 0, None)
+    union = (a[:, 2] * a[:, 3])[:, None] + (b[:, 2] * b[:, 3])[None, :] - iw * ih
+    return np.divide(iw * ih, union, out=np.zeros_like(union), where=union > 0)
+
+
 def test_iou_matrix_passes_a_correct_implementation(capsys):
     checks.iou_matrix(good_iou_matrix)
     assert capsys.readouterr().out == "iou_matrix: 6 cases passed\n"
@@ -127,6 +151,7 @@ def test_iou_matrix_passes_a_correct_implementation(capsys):
 
 @pytest.mark.parametrize("wrong, hint", [
     (iou_corners, r"\(x, y, w, h\)"),
+    (iou_edges_as_corners, r"as corners \(x1, y1, x2, y2\)"),
     (iou_no_clip, "clip it at 0"),
     (iou_union_without_subtraction, "subtract the overlap"),
     (lambda a, b: good_iou_matrix(b, a), "transposed"),
@@ -145,14 +170,21 @@ def good_dominant_motion(U, V, min_magnitude=0.5):
     return np.array([U[moving].mean(), V[moving].mean()])
 
 
+def dominant_motion_by(U, V, min_magnitude, statistic):
+    moving = np.isfinite(U) & np.isfinite(V) & (np.hypot(U, V) > min_magnitude)
+    return np.array([statistic(U[moving]), statistic(V[moving])]) if moving.any() else np.zeros(2)
+
+
 def test_dominant_motion_passes_a_correct_implementation(capsys):
     checks.dominant_motion(good_dominant_motion)
-    assert capsys.readouterr().out == "dominant_motion: 5 cases passed\n"
+    assert capsys.readouterr().out == "dominant_motion: 6 cases passed\n"
 
 
 @pytest.mark.parametrize("wrong, hint", [
     (lambda U, V, min_magnitude=0.5: np.array([np.nanmean(U), np.nanmean(V)]), "every pixel"),
     (lambda U, V, min_magnitude=0.5: good_dominant_motion(U, V, min_magnitude)[::-1].copy(), "swapped"),
+    (lambda U, V, min_magnitude=0.5: good_dominant_motion(U, V, min_magnitude - 1e-12), "exactly min_magnitude long"),
+    (lambda U, V, min_magnitude=0.5: dominant_motion_by(U, V, min_magnitude, np.median), "median"),
     (lambda U, V, min_magnitude=0.5: np.array([U[np.hypot(U, V) > min_magnitude].mean(),
                                                V[np.hypot(U, V) > min_magnitude].mean()]), "NaN|every pixel"),
 ])
@@ -187,9 +219,14 @@ def foe_plus_u(U, V, min_magnitude=0.05):
     return float(x0), float(y0)
 
 
+def foe_every_vector(U, V, min_magnitude=0.05):
+    keep = np.isfinite(U) & np.isfinite(V)
+    return good_foe(np.where(keep, U, np.nan), np.where(keep, V, np.nan), min_magnitude=-1.0)
+
+
 def test_focus_of_expansion_passes_a_correct_implementation(capsys):
     checks.focus_of_expansion(good_foe)
-    assert capsys.readouterr().out == "focus_of_expansion: 5 cases passed\n"
+    assert capsys.readouterr().out == "focus_of_expansion: 7 cases passed\n"
 
 
 @pytest.mark.parametrize("wrong, hint", [
@@ -199,6 +236,8 @@ def test_focus_of_expansion_passes_a_correct_implementation(capsys):
      if np.isnan(U).any() else good_foe(U, V, min_magnitude), "NaN flow"),
     (foe_grid_unpacked_as_xy, r"np.mgrid\[0:H, 0:W\] returns the rows first"),
     (foe_plus_u, r"check the signs of the line equation"),
+    (foe_every_vector, "you used every vector"),
+    (lambda U, V, min_magnitude=0.05: good_foe(U, V), "use the value passed in"),
 ])
 def test_focus_of_expansion_rejects_typical_mistakes(wrong, hint):
     with pytest.raises(AssertionError, match=hint):
@@ -270,6 +309,14 @@ def corrections_3x3(path, size, radius=10):
     return np.array([np.vstack([W, [0, 0, 1]]) for W in _corrections_with(path, size, radius, lambda C, S: S @ np.linalg.inv(C))])
 
 
+def corrections_smooth_only(path, size, radius=10):
+    return _corrections_with(path, size, radius, lambda C, S: S)
+
+
+def corrections_inverse_only(path, size, radius=10):
+    return _corrections_with(path, size, radius, lambda C, S: np.linalg.inv(C))
+
+
 def corrections_unsmoothed(path, size, radius=10):
     return _corrections_with(path, size, 0, lambda C, S: S @ np.linalg.inv(C))
 
@@ -287,6 +334,8 @@ def test_stabilizing_corrections_passes_correct_implementations(good, capsys):
     (corrections_subtracted, "difference of the parameters"),
     (corrections_3x3, "top two rows"),
     (corrections_unsmoothed, "identity"),
+    (corrections_smooth_only, r"the smooth camera S_t itself"),
+    (corrections_inverse_only, r"C_t\^-1 alone"),
     (lambda path, size, radius=10: __import__("motionlab.stabilize", fromlist=["x"]).stabilizing_corrections(
         path, size, radius), "calls motionlab.stabilize.stabilizing_corrections"),
 ])
@@ -428,6 +477,14 @@ def box_motion_median_speed(U, V, box):
     return float(np.median(np.hypot(u[ok], v[ok]))), direction
 
 
+def box_motion_box_off_by(extra):
+    """The box's end written as x + w + extra (the slip of a box taken as inclusive of x + w, or short by one)."""
+    def box_motion(U, V, box):
+        x, y, w, h = box
+        return good_box_motion(U, V, (x, y, w + extra, h + extra))
+    return box_motion
+
+
 def box_motion_with_nan(U, V, box):
     x, y, w, h = box
     u, v = U[max(y, 0):y + h, max(x, 0):x + w], V[max(y, 0):y + h, max(x, 0):x + w]
@@ -449,6 +506,8 @@ def test_box_motion_passes_correct_implementations(good, capsys):
     (lambda U, V, box: _box_motion_with(U, V, box, transposed=True), "transposed"),
     (lambda U, V, box: _box_motion_with(U, V, box, clip=False), "Clip"),
     (box_motion_median_speed, "median of the speeds"),
+    (box_motion_box_off_by(1), "one pixel too large"),
+    (box_motion_box_off_by(-1), "one pixel too small"),
     (box_motion_with_nan, "NaN"),
     (lambda U, V, box: _box_motion_with(U, V, box, statistic=np.nanmedian, nan_separately=True), "both u and v are finite"),
     (lambda U, V, box: __import__("motionlab.track", fromlist=["x"]).box_motion(U, V, box), "calls motionlab.track.box_motion"),
@@ -491,7 +550,7 @@ def _ttc_with(U, V, *, numerator=2.0, swap=False, statistic=np.nanmedian, sign=1
 @pytest.mark.parametrize("good", [good_time_to_contact, good_time_to_contact_by_hand])
 def test_time_to_contact_passes_correct_implementations(good, capsys):
     checks.time_to_contact(good)
-    assert capsys.readouterr().out == "time_to_contact: 6 cases passed\n"
+    assert capsys.readouterr().out == "time_to_contact: 7 cases passed\n"
 
 
 @pytest.mark.parametrize("wrong, hint", [
@@ -500,6 +559,7 @@ def test_time_to_contact_passes_correct_implementations(good, capsys):
     (lambda U, V: _ttc_with(U, V, sign=-1.0), "sign is flipped"),
     (lambda U, V: _ttc_with(U, V, swap=True), r"du/dy \+ dv/dx"),
     (lambda U, V: _ttc_with(U, V, statistic=np.nanmean), "median"),
+    (lambda U, V: float(np.nanmedian(2 / (np.gradient(U, axis=1) + np.gradient(V, axis=0)))), "pixel by pixel"),
     (lambda U, V: _ttc_with(U, V, statistic=np.median), "NaN"),
     (lambda U, V: __import__("motionlab.flow", fromlist=["x"]).time_to_contact(U, V), "calls motionlab.flow.egomotion"),
 ])
@@ -606,8 +666,8 @@ def good_foe_normal_equations(U, V, min_magnitude=0.05):
 @pytest.mark.parametrize("name, good, count", [
     ("moving_average", good_moving_average_polyfit, 6),
     ("iou_matrix", good_iou_matrix_by_corners, 6),
-    ("dominant_motion", good_dominant_motion_masked, 5),
-    ("focus_of_expansion", good_foe_normal_equations, 5),
+    ("dominant_motion", good_dominant_motion_masked, 6),
+    ("focus_of_expansion", good_foe_normal_equations, 7),
 ])
 def test_a_second_correct_implementation_passes(name, good, count, capsys):
     getattr(checks, name)(good)

@@ -73,6 +73,14 @@ def _hint_window_end(actual, expected, case):
     return None
 
 
+def _hint_single_sample(actual, expected, case):
+    radius = case.args[1]
+    if radius == 0 and isinstance(actual, np.ndarray) and np.isnan(actual).any():
+        return ("with radius 0 the window holds a single sample, and a line through one point has no slope "
+                "(the spread of s is 0, so the slope is 0 / 0 = NaN). A window of one sample returns that sample.")
+    return None
+
+
 def moving_average(student):
     """Check ``moving_average(path, radius)`` (unit 6, stabilization)."""
     from motionlab.stabilize import moving_average as reference
@@ -89,7 +97,8 @@ def moving_average(student):
         Case("a constant path", (np.full((7, 3), 2.5), 3)),
     ]
     return run_check("moving_average", student, reference, cases, compare=compare_arrays(atol=1e-9),
-                     hints=[_hint_axis, _hint_window_width, _hint_window_end, _hint_plain_ends, hint_transposed],
+                     hints=[_hint_single_sample, _hint_axis, _hint_window_width, _hint_window_end, _hint_plain_ends,
+                            hint_transposed],
                      forbidden=["motionlab.stabilize", "scipy.ndimage", "scipy.signal"])
 
 
@@ -114,6 +123,8 @@ def _correction_variants(path, size, radius):
         "inverted": (C @ S_inv)[:, :2],
         "subtracted": params_to_matrix(smoothed - params, size),
         "matrix entries": (_to3(flat) @ C_inv)[:, :2],
+        "smooth only": S[:, :2],
+        "inverse only": C_inv[:, :2],
     }
 
 
@@ -139,6 +150,10 @@ def _hint_correction(actual, expected, case):
                       "product, W_t = S_t C_t^-1, not by subtracting angles and shifts.",
         "matrix entries": "you smoothed the entries of the 2x3 matrices; smooth the parameters (dx, dy, angle) "
                           "with stabilize.matrix_to_params, then rebuild matrices with stabilize.params_to_matrix.",
+        "smooth only": "you returned the smooth camera S_t itself. The frame was filmed by the shaky camera, so the "
+                       "correction must first undo it: W_t = S_t C_t^-1.",
+        "inverse only": "you returned C_t^-1 alone: it undoes the shaky camera but leaves out the smooth one, so "
+                        "every frame goes back to frame 0's view. W_t = S_t C_t^-1.",
     }
     for name, variant in _correction_variants(path, size, radius).items():
         if close(actual, variant, atol=1e-9):
@@ -176,21 +191,21 @@ def stabilizing_corrections(student):
 # ------------------------------------------------------------------ iou_matrix (tracking)
 
 def _hint_corners(actual, expected, case):
-    a, b = case.args
+    """The third and fourth numbers read as the far corner (x2, y2), in the intersection or everywhere."""
+    a, b = (np.asarray(boxes, dtype=float).reshape(-1, 4) for boxes in case.args)
     if not isinstance(actual, np.ndarray) or actual.shape != expected.shape:
         return None
-
-    def corners(boxes):
-        boxes = np.asarray(boxes, dtype=float).reshape(-1, 4)
-        return np.column_stack([boxes[:, :2], boxes[:, 2:] - boxes[:, :2]])
-
+    iw = np.clip(np.minimum(a[:, None, 2], b[None, :, 2]) - np.maximum(a[:, None, 0], b[None, :, 0]), 0, None)
+    ih = np.clip(np.minimum(a[:, None, 3], b[None, :, 3]) - np.maximum(a[:, None, 1], b[None, :, 1]), 0, None)
+    inter = iw * ih
     # Not the reference: read as corners, the boxes can have negative sides, which it rejects.
-    inter, area_a, area_b = _intersections_and_areas(corners(a), corners(b))
-    union = area_a + area_b - inter
-    with np.errstate(invalid="ignore", divide="ignore"):
-        as_corners = np.where(union > 0, inter / union, 0.0)
-    if np.allclose(actual, as_corners, atol=1e-9):
-        return "you read the boxes as (x1, y1, x2, y2); they are (x, y, w, h): the right edge is x + w."
+    for area in (lambda box: box[:, 2] * box[:, 3], lambda box: (box[:, 2] - box[:, 0]) * (box[:, 3] - box[:, 1])):
+        union = area(a)[:, None] + area(b)[None, :] - inter
+        with np.errstate(invalid="ignore", divide="ignore"):
+            as_corners = np.where(union > 0, inter / np.where(union > 0, union, 1), 0.0)
+        if np.allclose(actual, as_corners, atol=1e-9):
+            return ("you read the boxes as corners (x1, y1, x2, y2); they are (x, y, w, h): the right edge is "
+                    "x + w and the bottom edge y + h.")
     return None
 
 
@@ -406,6 +421,14 @@ def _hint_box_motion(actual, expected, case):
                 "towards 0. Take the median of u and of v.")
     if close(got[0], np.median(np.hypot(u[ok], v[ok])), atol=1e-6):
         return "you took the median of the speeds; the exercise takes the median vector (median u, median v), then its length."
+    for extra in (1, -1):
+        rows_e, cols_e = slice(rows.start, max(y + h + extra, 0)), slice(cols.start, max(x + w + extra, 0))
+        u_e, v_e = U[rows_e, cols_e], V[rows_e, cols_e]
+        ok_e = np.isfinite(u_e) & np.isfinite(v_e)
+        if ok_e.any() and close(got, _speed_direction(np.median(u_e[ok_e]), np.median(v_e[ok_e])), atol=1e-6):
+            return (f"your box is one pixel too {'large' if extra > 0 else 'small'}: a box (x, y, w, h) covers "
+                    f"the w columns x .. x + w - 1 and the h rows y .. y + h - 1; a slice leaves out its end, so "
+                    f"x : x + w is exactly those columns.")
     if x < 0 or y < 0:
         return ("this box starts outside the image: a negative start in a slice counts from the other end. Clip "
                 "the box to the image first (max(x, 0), max(y, 0)).")
@@ -464,6 +487,25 @@ def _hint_nan(actual, expected, case):
     return None
 
 
+def _moving_mean(U, V, min_magnitude, *, at_least=False, statistic=np.mean):
+    speed = np.hypot(U, V)
+    moving = np.isfinite(U) & np.isfinite(V) & ((speed >= min_magnitude) if at_least else (speed > min_magnitude))
+    return np.array([statistic(U[moving]), statistic(V[moving])]) if moving.any() else np.zeros(2)
+
+
+def _hint_threshold(actual, expected, case):
+    U, V = case.args[0], case.args[1]
+    min_magnitude = case.kwargs.get("min_magnitude", 0.5)
+    if not isinstance(actual, np.ndarray) or actual.shape != (2,):
+        return None
+    if np.allclose(actual, _moving_mean(U, V, min_magnitude, at_least=True), atol=1e-9):
+        return ("you counted the pixels whose flow is exactly min_magnitude long; a pixel moves only when its "
+                "magnitude is strictly greater than min_magnitude.")
+    if np.allclose(actual, _moving_mean(U, V, min_magnitude, statistic=np.median), atol=1e-9):
+        return "you took the median of the moving pixels' flow; the dominant motion is their mean."
+    return None
+
+
 def _hint_components_swapped(actual, expected, case):
     if isinstance(actual, np.ndarray) and actual.shape == (2,) and np.allclose(actual[::-1], expected, atol=1e-9):
         if not np.allclose(actual, expected, atol=1e-9):
@@ -491,15 +533,18 @@ def dominant_motion(student):
     noisy_U, noisy_V = U + rng.normal(0, 0.1, U.shape), V + rng.normal(0, 0.1, V.shape)
     with_nan_U = noisy_U.copy()
     with_nan_U[0, :5] = np.nan
+    at_threshold_U = U.copy()
+    at_threshold_U[8:, :6] = -0.5
     cases = [
         Case("a moving patch on a still background", (U, V)),
         Case("the patch with small noise everywhere", (noisy_U, noisy_V)),
         Case("NaN flow at some pixels", (with_nan_U, noisy_V)),
         Case("nothing moves", (np.zeros((5, 6)), np.zeros((5, 6)))),
         Case("a higher min_magnitude", (noisy_U, noisy_V), {"min_magnitude": 3.0}),
+        Case("some pixels move exactly min_magnitude (0.5 px)", (at_threshold_U, V)),
     ]
     return run_check("dominant_motion", student, reference, cases, compare=_compare_vector,
-                     hints=[_hint_nan, _hint_components_swapped, _hint_all_pixels],
+                     hints=[_hint_nan, _hint_components_swapped, _hint_all_pixels, _hint_threshold],
                      forbidden=["motionlab.gesture"])
 
 
@@ -642,6 +687,31 @@ def _hint_grid_order(actual, expected, case):
     return None
 
 
+def _foe_using(U, V, use):
+    rows, cols = np.mgrid[0:U.shape[0], 0:U.shape[1]].astype(np.float64)
+    A = np.column_stack([V[use], -U[use]])
+    return np.linalg.lstsq(A, V[use] * cols[use] - U[use] * rows[use], rcond=None)[0]
+
+
+def _hint_min_magnitude(actual, expected, case):
+    """Every finite vector used, or min_magnitude left at its default."""
+    try:
+        point = np.asarray(actual, dtype=float)
+    except (TypeError, ValueError):
+        return None
+    U, V = case.args[0], case.args[1]
+    if point.shape != (2,):
+        return None
+    finite = np.isfinite(U) & np.isfinite(V)
+    min_magnitude = case.kwargs.get("min_magnitude", 0.05)
+    if min_magnitude != 0.05 and np.allclose(point, _foe_using(U, V, finite & (np.hypot(U, V) > 0.05)), atol=1e-6):
+        return "min_magnitude is an argument: use the value passed in, not the default 0.05."
+    if np.allclose(point, _foe_using(U, V, finite), atol=1e-6):
+        return ("you used every vector; the ones shorter than min_magnitude have no reliable direction (here a "
+                "still region's noise), and each pulls the FOE towards its own line. Leave them out.")
+    return None
+
+
 def focus_of_expansion(student):
     """Check ``focus_of_expansion(U, V, min_magnitude=0.05)`` (unit 6, robot navigation)."""
     from motionlab.flow.egomotion import focus_of_expansion as reference
@@ -653,15 +723,22 @@ def focus_of_expansion(student):
     U4 = U1.copy()
     U4[:3] = np.nan
     U5, V5 = _expansion((20, 30), (45.0, -10.0), 20.0)
+    U6, V6 = U1.copy(), V1.copy()
+    U6[25:, :20], V6[25:, :20] = rng.uniform(-0.03, 0.03, (2, 15, 20))
+    U7, V7 = U1.copy(), V1.copy()
+    U7[25:, :20], V7[25:, :20] = rng.uniform(-0.28, 0.28, (2, 15, 20))
     cases = [
         Case("an exact expansion from (30, 12)", (U1, V1)),
         Case("off-centre FOE on a non-square field", (U2, V2)),
         Case("the same with noise", (U3, V3)),
         Case("NaN flow in the first rows", (U4, V1)),
         Case("FOE outside the image", (U5, V5)),
+        Case("a still region whose flow is tiny noise (below min_magnitude)", (U6, V6)),
+        Case("min_magnitude=0.5, with noise up to 0.4 px in the still region", (U7, V7), {"min_magnitude": 0.5}),
     ]
     return run_check("focus_of_expansion", student, reference, cases, compare=_compare_point,
-                     hints=[_hint_xy_swapped, _hint_grid_order, _hint_sign], forbidden=["motionlab.flow.egomotion"])
+                     hints=[_hint_xy_swapped, _hint_grid_order, _hint_sign, _hint_min_magnitude],
+                     forbidden=["motionlab.flow.egomotion"])
 
 
 # ------------------------------------------------------------------ time_to_contact (navigation)
@@ -702,6 +779,12 @@ def _hint_time_to_contact(actual, expected, case):
         return ("you added du/dy + dv/dx; the divergence is du/dx + dv/dy. np.gradient(U) returns the derivative "
                 "along the rows (y) first, then along the columns (x).")
     with np.errstate(invalid="ignore", divide="ignore"):
+        per_pixel = np.nanmedian(2 / divergence)
+    if same(per_pixel):
+        return ("you took the median of 2 / div pixel by pixel; tau is 2 / median(div). Where the divergence "
+                "changes sign, 2 / div does not keep the pixels' order (the negative ones go below all the "
+                "positive ones, each side reversed), so the two medians differ.")
+    with np.errstate(invalid="ignore", divide="ignore"):
         mean = np.nanmean(divergence)
     if same(2 / mean):
         return ("you took the mean divergence; a few bad flow vectors (and the border) pull the mean away. "
@@ -724,6 +807,8 @@ def time_to_contact(student):
     U4, V4 = U1 + rng.normal(0, 0.02, U1.shape), V1 + rng.normal(0, 0.02, V1.shape)
     U4[:2], V4[:, -2:] = np.nan, np.nan
     U5, V5 = _expansion((20, 30), (15.0, 10.0), -15.0)
+    U6, V6 = (flow + rng.normal(0, 0.05, U1.shape) for flow in _expansion((30, 40), (20.0, 15.0), 10.0))
+    U6[:, 30:], V6[:, 30:] = (flow[:, 30:] for flow in _expansion((30, 40), (35.0, 15.0), -8.0))
     cases = [
         Case("an exact expansion, tau = 20 frames", (U1, V1)),
         Case("off-centre FOE on a 25x50 field, tau = 12.5", (U2, V2)),
@@ -731,6 +816,7 @@ def time_to_contact(student):
         Case("noise and NaN flow along two borders", (U4, V4)),
         Case("a receding surface (tau = -15)", (U5, V5)),
         Case("no motion at all", (np.zeros((10, 12)), np.zeros((10, 12)))),
+        Case("noise, and a region that recedes (negative divergence)", (U6, V6)),
     ]
     return run_check("time_to_contact", student, reference, cases, compare=_compare_tau,
                      hints=[_hint_time_to_contact], forbidden=["motionlab.flow.egomotion"])
