@@ -56,7 +56,24 @@ def _center(size):
 
 
 def matrix_to_params(A: np.ndarray, size) -> np.ndarray:
-    """``(dx, dy, angle_deg)`` of a 2x3 similarity matrix (the inverse of ``camera_matrix``; scale is dropped)."""
+    """The ``(dx, dy, angle_deg)`` of a 2x3 similarity matrix, or of each matrix in a stack.
+
+    The inverse of :func:`params_to_matrix`: the matrix is read as a rotation about the image
+    centre followed by a shift; a scale, if any, is dropped.
+
+    Parameters
+    ----------
+    A : ndarray (2, 3) or (T, 2, 3)
+        One similarity matrix, or a stack of them (for example a camera path).
+    size : (H, W)
+        The frame size, which fixes the centre of the rotation.
+
+    Returns
+    -------
+    ndarray (3,) or (T, 3)
+        ``(dx, dy, angle_deg)``: the shift of the image centre in pixels and the rotation in
+        degrees; one row per matrix of the stack.
+    """
     A = np.asarray(A, dtype=np.float64)
     if A.shape[-2:] != (2, 3):
         raise ValueError(f"A must be a 2x3 matrix or a stack of them, got shape {A.shape}")
