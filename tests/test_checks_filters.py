@@ -39,6 +39,14 @@ def loop_over_taps_correlate2d(image, kernel):
     return out
 
 
+def kernel_only_converted_correlate2d(image, kernel):
+    """The image left as it is: a float64 kernel makes every product float64, so this is right."""
+    kernel = np.asarray(kernel, dtype=np.float64)
+    kh, kw = kernel.shape
+    padded = np.pad(image, ((kh // 2, kh // 2), (kw // 2, kw // 2)), mode="reflect")
+    return np.einsum("yxij,ij->yx", sliding(padded, kernel.shape), kernel)
+
+
 def row_loop_correlate2d(image, kernel):
     """A loop over rows, vectorized along each row: a few lines per row, not per pixel."""
     image = np.asarray(image, dtype=np.float64)
@@ -171,14 +179,14 @@ def orientation_error_by_modulo(gradients, theta, wavelength):
     difference = np.mod(gradient_orientation(*gradients(grating)) - theta, np.pi)
     return float(np.median(np.minimum(difference, np.pi - difference)[4:60, 4:60]))
 
-CASE_COUNTS = {"correlate2d": 10, "correlate_separable": 5, "sobel_gradients": 9, "prewitt_gradients": 9,
-               "gradient_magnitude": 5, "gradient_orientation": 4, "orientation_error": 5, "gaussian_kernel": 6,
+CASE_COUNTS = {"correlate2d": 11, "correlate_separable": 5, "sobel_gradients": 9, "prewitt_gradients": 9,
+               "gradient_magnitude": 5, "gradient_orientation": 4, "orientation_error": 7, "gaussian_kernel": 6,
                "moving_edges": 5}
 
 
 @pytest.mark.parametrize("name,student", [
     ("correlate2d", good_correlate2d), ("correlate2d", loop_over_taps_correlate2d),
-    ("correlate2d", row_loop_correlate2d),
+    ("correlate2d", row_loop_correlate2d), ("correlate2d", kernel_only_converted_correlate2d),
     ("correlate_separable", separable_by_two_passes), ("correlate_separable", separable_by_slices),
     ("sobel_gradients", good_sobel), ("sobel_gradients", sliced_sobel), ("sobel_gradients", sobel_on_separable),
     ("prewitt_gradients", good_prewitt),
@@ -244,6 +252,13 @@ def stored_in_uint8(image, kernel):
     return out
 
 
+def never_converted(image, kernel):
+    """Neither the image nor the kernel converted: a uint8 kernel on a uint8 image sums in uint8."""
+    kh, kw = np.shape(kernel)
+    padded = np.pad(image, ((kh // 2, kh // 2), (kw // 2, kw // 2)), mode="reflect")
+    return np.einsum("yxij,ij->yx", sliding(padded, (kh, kw)), kernel)
+
+
 def one_sided_padding(image, kernel):
     kh, kw = kernel.shape
     padded = np.pad(image.astype(np.float64), ((0, kh - 1), (0, kw - 1)), mode="reflect")
@@ -280,6 +295,7 @@ def uses_reference(image, kernel):
     (valid_only, "'valid' part"),
     (kernel_transposed, "kernel transposed"),
     (stored_in_uint8, "wraps around"),
+    (never_converted, "(?s)uint8 3x3 box kernel.*float64 copy of these images but not on the uint8 originals"),
     (one_sided_padding, "shifted by"),
     (float32_result, "return float64"),
     (uses_filter2D, "calls cv2.filter2D"),
@@ -447,6 +463,15 @@ def test_gradient_magnitude_mistakes_are_named(student, hint):
         checks.gradient_magnitude(student)
 
 
+def test_int16_overflow_is_said_before_the_float32_result():
+    """np.sqrt of overflowed int16 squares is also float32: the overflow, the real bug, leads the message."""
+    with np.errstate(invalid="ignore"), pytest.raises(AssertionError) as failure:
+        checks.gradient_magnitude(lambda gx, gy: np.sqrt(gx ** 2 + gy ** 2))
+    headline = str(failure.value).split("': ", 1)[1]
+    assert headline.startswith("gx and gy are int16 here") and "overflows" in headline
+    assert "expected dtype" not in str(failure.value)
+
+
 def arctan_ratio(gx, gy):
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.arctan(gy.astype(np.float64) / gx.astype(np.float64))
@@ -524,6 +549,9 @@ def separable_in_uint8(image, column_kernel, row_kernel):
 @pytest.mark.parametrize("student,hint", [
     (separable_axes_swapped, "act along the wrong axes"),
     (separable_added, "you added the two passes"),
+    (lambda image, c, r: [correlate2d(image, np.reshape(c, (-1, 1))), correlate2d(image, np.reshape(r, (1, -1)))][1],
+     "row pass alone, run on the original image"),
+    (lambda image, c, r: correlate2d(image, np.reshape(c, (-1, 1))), "column pass alone"),
     (separable_outer_product, "values are right, but you called correlate2d with a 3x5 kernel"),
     (separable_flat_kernels, r"correlate2d takes a 2-D kernel.*\(k, 1\)"),
     (separable_convolved, "that is convolution"),
@@ -651,6 +679,12 @@ def moving_edges_always_smoothing(previous, current, sigma=1.0):
      "gradient of the previous frame"),
     (moving_edges_with(lambda p, c, s: edge_product(smoothed(p, s), smoothed(c, s), smoothed(c - p, s))),
      "Sobel magnitude of the difference image"),
+    (moving_edges_with(lambda p, c, s: edge_product(smoothed(p, s), smoothed(c, s), smoothed((p + c) / 2, s))),
+     "gradient of the mean of the two frames"),
+    (moving_edges_with(lambda p, c, s: edge_product(smoothed(p, s), smoothed(c, s), c)),
+     "gradient is that of the current frame as given"),
+    (moving_edges_with(lambda p, c, s: np.abs(c - p) * gradient_magnitude(*sobel_gradients(smoothed(c, s))) / 8),
+     "I_t is the difference of the frames as given"),
     (moving_edges_with(lambda p, c, s: edge_product(p, c, c)), "you did not smooth the frames"),
     (moving_edges_with(lambda p, c, s: edge_product(p, smoothed(c, s), smoothed(c, s))), "smoothed only the current"),
     (moving_edges_always_smoothing,
@@ -675,13 +709,15 @@ def test_new_checks_run_in_under_two_seconds(name):
 
 
 def orientation_error_with(modulo=np.pi, border=4, statistic=np.median, swapped=False, signed=False, scale=1.0,
-                           whole=False):
+                           whole=False, reduce=None):
+    """orientation_error_by_doubling with one step changed; ``reduce(difference)`` replaces the reduction."""
     def student(gradients, theta, wavelength):
         y, x = np.mgrid[0:64, 0:64]
         along = x * np.sin(theta) + y * np.cos(theta) if swapped else x * np.cos(theta) + y * np.sin(theta)
         gx, gy = gradients(100 * np.sin(2 * np.pi * along / wavelength))
         turns = 2 * np.pi / modulo
-        error = np.angle(np.exp(1j * turns * (gradient_orientation(gx, gy) - theta))) / turns
+        difference = gradient_orientation(gx, gy) - theta
+        error = reduce(difference) if reduce else np.angle(np.exp(1j * turns * difference)) / turns
         error = error if signed else np.abs(error)
         if whole:
             return error
@@ -696,6 +732,12 @@ def orientation_error_with(modulo=np.pi, border=4, statistic=np.median, swapped=
     (orientation_error_with(swapped=True), "grating runs in the wrong direction"),
     (orientation_error_with(signed=True), "absolute value"),
     (orientation_error_with(whole=True), "return one number"),
+    (orientation_error_with(reduce=lambda d: d), "plain difference of the angles.*modulo pi"),
+    (orientation_error_with(reduce=lambda d: np.mod(d, np.pi)), r"errors lie in \[0, pi\)"),
+    (orientation_error_with(statistic=np.mean), "that is the mean error; return the median"),
+    (orientation_error_with(border=0), "median over the whole image"),
+    (orientation_error_with(border=3), "you left out 3 pixels along each side; the border is 4 pixels wide"),
+    (orientation_error_with(border=5), "you left out 5 pixels along each side"),
     (lambda g, t, w: __import__("motionlab").filters.orientation_error(g, t, w), "calls motionlab.filters"),
 ])
 def test_orientation_error_mistakes_are_named(student, hint):
@@ -711,4 +753,4 @@ def test_orientation_error_uses_the_course_gradient_orientation(capsys):
          "    error = np.abs(np.angle(np.exp(2j * (gradient_orientation(gx, gy) - theta)))) / 2\n"
          "    return np.median(error[4:-4, 4:-4])\n", namespace)
     checks.orientation_error(namespace["orientation_error"])
-    assert capsys.readouterr().out == "orientation_error: 5 cases passed\n"
+    assert capsys.readouterr().out == "orientation_error: 7 cases passed\n"

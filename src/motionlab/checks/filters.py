@@ -20,13 +20,17 @@ arithmetic in uint8 or int16 that wraps around (the function is right on a float
 copy of the same images), a loop over pixels (counted in lines of Python run, not
 in seconds), a missing or extra normalisation, Sobel and Prewitt weights confused,
 the central difference without the smoothing; for the separable filter the 1-D
-kernels on the wrong axes, passes added instead of chained, and the full 2-D
-kernel; for the orientation float32 precision (before any formula hint),
-``arctan(gy / gx)``, swapped arguments, degrees and a y-up sign; for the orientation
-error angles compared modulo 2π instead of π, the doubled angle not halved, a signed
-error, degrees, and a grating turned the wrong way; for the Gaussian
-the size, the normalisation, the exponent and the centre; for moving edges the
-factor 8, a signed I_t, the gradient of the wrong image, and missing smoothing.
+kernels on the wrong axes, passes added instead of chained, one pass only (the second
+run on the original image), and the full 2-D kernel; for the magnitude int16 squares
+that overflow (said before their float32 dtype); for the orientation float32 precision
+(before any formula hint), ``arctan(gy / gx)``, swapped arguments, degrees and a y-up
+sign; for the orientation error the plain difference of the angles, angles compared
+modulo 2π instead of π or not folded into [0, π/2], the doubled angle not halved, a
+signed error, the mean instead of the median, a border other than 4 pixels, degrees,
+and a grating turned the wrong way; for the Gaussian the size, the normalisation, the
+exponent and the centre; for moving edges the factor 8, a signed I_t, the gradient of
+the wrong image (previous, difference, mean of the two), I_t or the gradient on the
+unsmoothed frames, and missing smoothing.
 """
 
 from __future__ import annotations
@@ -39,7 +43,7 @@ import sysconfig
 import numpy as np
 
 from .. import filters as _ref
-from ._core import Case, _with_stand_ins, close, compare_arrays, compare_tuple_of_arrays, hint_transposed, run_check
+from ._core import Case, _unwatched, _with_stand_ins, close, compare_arrays, compare_tuple_of_arrays, hint_transposed, run_check
 
 __all__ = ["correlate2d", "correlate_separable", "sobel_gradients", "prewitt_gradients", "gradient_magnitude",
            "gradient_orientation", "orientation_error", "gaussian_kernel", "moving_edges"]
@@ -56,28 +60,18 @@ _MAGNITUDE_FORBIDDEN = ["cv2.magnitude", "cv2.cartToPolar", "cv2.phase", "motion
 
 # --------------------------------------------------------------------------- helpers
 
-def _unwatched(function, name=None, check_args=None):
-    """A stand-in for an earlier exercise: the course's ``function``, exempt from the forbidden-call watch.
-
-    The watch refuses ``motionlab.filters`` inside the student's code, and the references live
-    there; a stand-in runs with the watch paused. ``check_args(*args, **kwargs)`` may raise a
-    clearer error than the reference would for a call the exercise gets wrong.
-    """
+def _checking_args(function, check_args, name=None):
+    """``function``, after ``check_args(*args, **kwargs)``, which may raise a clearer error than
+    ``function`` would for a call the exercise gets wrong (a stand-in for an earlier exercise)."""
 
     @functools.wraps(function)
-    def stand_in(*args, **kwargs):
-        if check_args is not None:
-            check_args(*args, **kwargs)
-        watch = sys.getprofile()
-        sys.setprofile(None)
-        try:
-            return function(*args, **kwargs)
-        finally:
-            sys.setprofile(watch)
+    def checked(*args, **kwargs):
+        check_args(*args, **kwargs)
+        return function(*args, **kwargs)
 
     if name:
-        stand_in.__name__ = stand_in.__qualname__ = name
-    return stand_in
+        checked.__name__ = checked.__qualname__ = name
+    return checked
 
 
 _LIBRARY_DIRS = tuple(sorted({os.path.realpath(path) + os.sep for path in (
@@ -305,6 +299,9 @@ def correlate2d(student):
         Case("a random 7x9 image, non-square 3x5 kernel", (rng.random((7, 9)) * 255, rng.normal(size=(3, 5)))),
         Case("a random 5x8 uint8 image, 5x5 kernel", (rng.integers(0, 256, (5, 8), dtype=np.uint8),
                                                        rng.normal(size=(5, 5)))),
+        # Both uint8: the kernel cannot upcast the image, so only a conversion to float64 keeps sums from wrapping.
+        Case("the bright uint8 image, a uint8 3x3 box kernel (np.ones((3, 3), np.uint8))",
+             (bright, np.ones((3, 3), np.uint8))),
         Case("a 1x1 kernel (identity times 2)", (rng.random((4, 5)), np.array([[2.0]]))),
         Case(_LOOP_PROBE, (rng.random(_LOOP_PROBE_SHAPE) * 255, asymmetric)),
     ]
@@ -356,7 +353,7 @@ class _KernelShapes:
 
     def __init__(self):
         self.shapes = []
-        self.stand_in = _unwatched(self._correlate, "correlate2d", _kernel_2d_only)
+        self.stand_in = _checking_args(self._correlate, _kernel_2d_only, "correlate2d")
 
     def _correlate(self, image, kernel, *args, **kwargs):
         self.shapes.append(np.shape(kernel))
@@ -418,6 +415,13 @@ def correlate_separable(student):
         _when_close(_separable_with(lambda image, c, r: _ref.correlate2d(image, c) + _ref.correlate2d(image, r)),
                     "you added the two passes, each run on the original image. The second pass filters the "
                     "result of the first: the outer-product kernel is one filter after the other."),
+        _when_close(_separable_with(lambda image, c, r: _ref.correlate2d(image, r)),
+                    "your result is the row pass alone, run on the original image: the first pass's result is "
+                    "lost. The second pass (row_kernel, across the columns) filters the result of the first "
+                    "(column_kernel, down the rows), not the image."),
+        _when_close(_separable_with(lambda image, c, r: _ref.correlate2d(image, c)),
+                    "your result is the column pass alone: the second pass, row_kernel across the columns, "
+                    "must filter that result before you return it."),
         _when_close(_separable_with(lambda image, c, r: _ref.correlate2d(image, c) * _ref.correlate2d(image, r)),
                     "you multiplied two passes run on the original image. The second pass filters the result "
                     "of the first: the outer-product kernel is one filter after the other."),
@@ -520,8 +524,8 @@ def _gradient_cases(seed):
 
 
 # The earlier exercises a gradient exercise may call, as the course's versions.
-_FILTER_STAND_INS = {"correlate2d": _unwatched(_ref.correlate2d, check_args=_kernel_2d_only),
-                     "correlate_separable": _unwatched(_ref.correlate_separable)}
+_FILTER_STAND_INS = {"correlate2d": _checking_args(_ref.correlate2d, _kernel_2d_only),
+                     "correlate_separable": _ref.correlate_separable}
 
 
 def sobel_gradients(student):
@@ -591,7 +595,6 @@ def gradient_magnitude(student):
                                        rng.normal(0, 50, (4, 3)).astype(np.float32))),
     ]
     hints = [
-        _hint_integer_square,
         _hint_low_precision,
         _when_close(lambda c: np.abs(_float_pair(c)[0]) + np.abs(_float_pair(c)[1]),
                     "that is |gx| + |gy| (the L1 norm, a cheap approximation); the magnitude is "
@@ -610,8 +613,21 @@ def gradient_magnitude(student):
             return "return only the magnitude, one array (the orientation is its own exercise)."
         return None
 
+    exact = compare_arrays(atol=1e-9, rtol=1e-12)
+
+    def compare(actual, expected, case):
+        """Overflowing integer squares, said first: their result is also float32, a lesser mistake."""
+        problem = exact(actual, expected, case)
+        overflow = _hint_integer_square(actual, expected, case) if problem else None
+        if not overflow:
+            return problem
+        wrong = ~np.isclose(np.asarray(actual, dtype=np.float64), expected, atol=1e-3, rtol=1e-5)
+        first = tuple(int(i) for i in np.argwhere(wrong)[0])
+        return (f"{overflow} ({int(wrong.sum())} of {wrong.size} magnitudes are wrong; at index {first} expected "
+                f"{expected[first]:.6g}, got {float(actual[first]):.6g})")
+
     run_check("gradient_magnitude", student, _ref.gradient_magnitude, cases,
-                     compare=compare_arrays(atol=1e-9, rtol=1e-12), hints=[hint_tuple, *hints],
+                     compare=compare, hints=[hint_tuple, *hints],
                      forbidden=_MAGNITUDE_FORBIDDEN)
 
 
@@ -785,24 +801,34 @@ def _sigma_positive(sigma, *args, **kwargs):
 
 _EDGE_STAND_INS = {
     **_FILTER_STAND_INS,
-    "gaussian_kernel": _unwatched(_ref.gaussian_kernel, check_args=_sigma_positive),
-    "sobel_gradients": _unwatched(_ref.sobel_gradients),
-    "gradient_magnitude": _unwatched(_ref.gradient_magnitude),
+    "gaussian_kernel": _checking_args(_ref.gaussian_kernel, _sigma_positive),
+    "sobel_gradients": _ref.sobel_gradients,
+    "gradient_magnitude": _ref.gradient_magnitude,
 }
 
 
-def _edges_with(temporal=lambda prev, cur: np.abs(cur - prev), gradient_of="current", scale=1 / 8, smooth="both"):
-    """A variant of the moving-edge product, for the hints."""
+def _edges_with(temporal=lambda prev, cur: np.abs(cur - prev), gradient_of="current", scale=1 / 8, smooth="both",
+                raw_temporal=False, raw_gradient=False):
+    """A variant of the moving-edge product, for the hints.
+
+    ``raw_temporal`` and ``raw_gradient`` take I_t, or the gradient, on the frames as given although the
+    rest of the product uses the smoothed ones.
+    """
 
     def alternative(case):
-        previous, current = (np.asarray(a, dtype=np.float64) for a in case.args[:2])
+        previous, current = raw = tuple(np.asarray(a, dtype=np.float64) for a in case.args[:2])
         sigma = case.kwargs.get("sigma", case.args[2] if len(case.args) > 2 else 1.0)
         if sigma > 0 and smooth in ("both", "current"):
             current = _ref.gaussian_smooth(current, sigma)
         if sigma > 0 and smooth == "both":
             previous = _ref.gaussian_smooth(previous, sigma)
-        image = {"current": current, "previous": previous, "difference": current - previous}[gradient_of]
-        return temporal(previous, current) * _ref.gradient_magnitude(*_ref.sobel_gradients(image)) * scale
+        if raw_gradient:
+            image = raw[1]
+        else:
+            image = {"current": current, "previous": previous, "difference": current - previous,
+                     "mean": (previous + current) / 2}[gradient_of]
+        change = temporal(*raw) if raw_temporal else temporal(previous, current)
+        return change * _ref.gradient_magnitude(*_ref.sobel_gradients(image)) * scale
 
     return alternative
 
@@ -838,6 +864,16 @@ def moving_edges(student):
         _when_close(_edges_with(gradient_of="difference"),
                     "that is the Sobel magnitude of the difference image, times |I_t|. The spatial gradient is "
                     "the current frame's: an edge that moves has a gradient in the frame and a change in time."),
+        _when_close(_edges_with(gradient_of="mean"),
+                    "you took the gradient of the mean of the two frames. That is the midpoint in time, a good "
+                    "choice for optical flow (section 7 does it), but this exercise's E uses the gradient of the "
+                    "current frame, smoothed."),
+        _when_close(_edges_with(raw_gradient=True),
+                    "your gradient is that of the current frame as given, not smoothed: take it on the smoothed "
+                    "current frame, so the smoothing keeps the noise out of the gradient too."),
+        _when_close(_edges_with(raw_temporal=True),
+                    "your I_t is the difference of the frames as given, not smoothed: take it on the smoothed "
+                    "frames, so the smoothing keeps the noise out of I_t too."),
         _when_close(_edges_with(smooth="none"),
                     "you did not smooth the frames: with sigma > 0, smooth both frames with the Gaussian "
                     "(your gaussian_kernel, applied separably) before taking I_t and the gradient."),
@@ -852,11 +888,21 @@ def moving_edges(student):
 
 # --------------------------------------------------------------------------- orientation_error
 
-_SOBEL = _unwatched(_ref.sobel_gradients, "sobel_gradients")
-_PREWITT = _unwatched(_ref.prewitt_gradients, "prewitt_gradients")
+# Arguments of the student's function, not stand-ins: the watch must be paused inside them here.
+_SOBEL = _unwatched(_ref.sobel_gradients)
+_PREWITT = _unwatched(_ref.prewitt_gradients)
 
 
-def _grating_error(*, modulo=np.pi, swapped=False, signed=False, scale=1.0):
+# The angle between the measured orientation and theta, reduced in one of the ways a student might.
+_REDUCTIONS = {
+    "line": lambda d: np.angle(np.exp(2j * d)) / 2,          # modulo pi, in [-pi/2, pi/2]: the right one
+    "direction": lambda d: np.angle(np.exp(1j * d)),         # modulo 2 pi
+    "unfolded": lambda d: np.mod(d, np.pi),                  # modulo pi, but in [0, pi): 170 degrees is not 10
+    "none": lambda d: d,
+}
+
+
+def _grating_error(*, reduction="line", swapped=False, signed=False, scale=1.0, border=4, statistic=np.median):
     """A variant of the orientation-error measurement, for the hints."""
 
     def alternative(case):
@@ -864,12 +910,21 @@ def _grating_error(*, modulo=np.pi, swapped=False, signed=False, scale=1.0):
         y, x = np.mgrid[0:64, 0:64].astype(np.float64)
         along = x * np.sin(theta) + y * np.cos(theta) if swapped else x * np.cos(theta) + y * np.sin(theta)
         gx, gy = gradients(100 * np.sin(2 * np.pi * along / wavelength))
-        turns = 2 * np.pi / modulo
-        error = np.angle(np.exp(1j * turns * (np.arctan2(gy, gx) - theta))) / turns
+        error = _REDUCTIONS[reduction](np.arctan2(gy, gx) - theta)
         error = error if signed else np.abs(error)
-        return float(np.median(error[4:-4, 4:-4])) * scale
+        return float(statistic(error[border:64 - border, border:64 - border])) * scale
 
     return alternative
+
+
+def _forward_differences(image):
+    """gx, gy as the forward differences I(x + 1) - I(x) and I(y + 1) - I(y): a filter that is not centred.
+
+    Its gx and gy sample the grating half a pixel apart in different directions, so its orientation
+    error changes from pixel to pixel: the median, the mean and the border then give different numbers.
+    """
+    padded = np.pad(np.asarray(image, dtype=np.float64), ((0, 1), (0, 1)), mode="reflect")
+    return padded[:-1, 1:] - padded[:-1, :-1], padded[1:, :-1] - padded[:-1, :-1]
 
 
 def _hint_scalar(actual, expected, case):
@@ -886,12 +941,15 @@ def orientation_error(student):
     """
     cases = [Case(f"{name}, theta = {degrees} degrees, wavelength {wavelength} px",
                   (gradients, np.radians(degrees), float(wavelength)))
-             for name, gradients, degrees, wavelength in [("Sobel", _SOBEL, 30, 5), ("Prewitt", _PREWITT, 60, 6),
+             for name, gradients, degrees, wavelength in [("forward differences", _forward_differences, 110, 6),
+                                                          ("Sobel", _SOBEL, 30, 5), ("Prewitt", _PREWITT, 60, 6),
                                                           ("Sobel", _SOBEL, 110, 8), ("Prewitt", _PREWITT, 20, 4),
-                                                          ("Sobel", _SOBEL, 0, 5)]]
-    # On a grating the error is the same at every pixel inside the border (a linear filter of a sinusoid
-    # is a sinusoid in phase with it): the cases are chosen so that an angle compared modulo 2 pi, or a
-    # signed error, changes the median.
+                                                          ("Sobel", _SOBEL, 0, 5),
+                                                          ("forward differences", _forward_differences, 130, 9)]]
+    # With Sobel and Prewitt the error is the same at every pixel inside the border (their gx and gy of a
+    # sinusoid are sinusoids in phase with each other). The forward differences' error varies from pixel
+    # to pixel, so the median, the mean and each border give different numbers; on the first case every
+    # mistake in the catalogue gives a number of its own, so the first failure names the right one.
 
     def compare(actual, expected, case):
         if isinstance(actual, np.ndarray) and actual.ndim == 0:
@@ -911,7 +969,23 @@ def orientation_error(student):
 
     hints = [
         _hint_scalar,
-        when(_grating_error(modulo=2 * np.pi),
+        when(_grating_error(reduction="none"),
+             "you took the plain difference of the angles. Orientations are angles of lines: theta and theta + pi "
+             "(or theta - pi, or theta + 2 pi) are the same line, so reduce the difference modulo pi, to the "
+             "smallest angle between the two lines, in [0, pi/2]."),
+        when(_grating_error(reduction="unfolded"),
+             "your errors lie in [0, pi): an angle of 170 degrees between two lines is an error of 10 degrees. "
+             "Take the smaller of the angle and pi minus it, so that the error lies in [0, pi/2]."),
+        when(_grating_error(statistic=np.mean),
+             "that is the mean error; return the median, which a few bad pixels (where the gradient is nearly "
+             "zero, or next to the border) do not move."),
+        when(_grating_error(border=0),
+             "you took the median over the whole image: leave out a border 4 pixels wide along each side, where "
+             "the filter reaches into the padding, and take the median over the 56 x 56 pixels inside it."),
+        *[when(_grating_error(border=border),
+               f"you left out {border} pixel{'s' * (border > 1)} along each side; the border is 4 pixels wide: "
+               f"the median is over the 56 x 56 pixels of rows and columns 4 to 59.") for border in (1, 2, 3, 5, 6)],
+        when(_grating_error(reduction="direction"),
              "you compared the angles modulo 2 pi. Where the sine falls its gradient points the other way, along "
              "theta + pi, which is the same direction of the grating: compare the angles modulo pi "
              "(the error lies in [0, pi/2])."),
@@ -926,6 +1000,6 @@ def orientation_error(student):
                                           "absolute value before the median."),
     ]
     run_check("orientation_error", student, lambda gradients, theta, wavelength: _ref.orientation_error(
-        _unwatched(gradients), theta, wavelength), cases, compare=compare, hints=hints,
+        gradients, theta, wavelength), cases, compare=compare, hints=hints,
               forbidden=["cv2.phase", "cv2.cartToPolar", "motionlab.filters"],
-              stand_ins={"gradient_orientation": _unwatched(_ref.gradient_orientation)})
+              stand_ins={"gradient_orientation": _ref.gradient_orientation})
