@@ -622,6 +622,8 @@ def gradient_magnitude(student):
         if not overflow:
             return problem
         wrong = ~np.isclose(np.asarray(actual, dtype=np.float64), expected, atol=1e-3, rtol=1e-5)
+        if not wrong.any():
+            return problem
         first = tuple(int(i) for i in np.argwhere(wrong)[0])
         return (f"{overflow} ({int(wrong.sum())} of {wrong.size} magnitudes are wrong; at index {first} expected "
                 f"{expected[first]:.6g}, got {float(actual[first]):.6g})")
