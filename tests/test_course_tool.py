@@ -96,3 +96,15 @@ def test_required_versions_are_pyprojects_dependencies():
 def test_check_installation_by_default_checks_every_dependency(capsys):
     assert course.check_installation() == []
     assert capsys.readouterr().out.strip() == f"All {len(course.required_versions())} required packages are installed."
+
+
+def test_a_print_split_by_a_busy_kernel_is_stored_as_one_output():
+    split = [nbformat.v4.new_output("stream", name="stdout", text="EPE 0."),
+             nbformat.v4.new_output("stream", name="stdout", text="055 px\n"),
+             nbformat.v4.new_output("stream", name="stderr", text="warning\n"),
+             nbformat.v4.new_output("display_data", data={"text/plain": "<Figure>"}),
+             nbformat.v4.new_output("stream", name="stdout", text="after\n")]
+    joined = course._coalesced_streams(split)
+    assert [(o.output_type, o.get("name"), o.get("text")) for o in joined] == [
+        ("stream", "stdout", "EPE 0.055 px\n"), ("stream", "stderr", "warning\n"),
+        ("display_data", None, None), ("stream", "stdout", "after\n")]

@@ -227,9 +227,28 @@ def execute_notebook(path: Path, *, timeout: int = 120, kernel_name: str = "pyth
     client.execute()
     for cell in nb.cells:
         cell.metadata.pop("execution", None)
+        if cell.cell_type == "code":
+            cell.outputs = _coalesced_streams(cell.outputs)
     nb.metadata["kernelspec"] = dict(KERNELSPEC)
     nb.metadata["language_info"] = {"name": "python"}
     path.write_text(_dumps(nb), encoding="utf-8")
+
+
+def _coalesced_streams(outputs: list) -> list:
+    """Consecutive outputs of one stream joined into one, as they were printed.
+
+    A busy kernel may deliver one ``print`` in several messages; stored as they came, the
+    same notebook would be stored differently on a loaded machine and an idle one.
+    """
+    joined = []
+    for output in outputs:
+        previous = joined[-1] if joined else None
+        if (output.get("output_type") == "stream" and previous is not None
+                and previous.get("output_type") == "stream" and previous.get("name") == output.get("name")):
+            previous["text"] += output["text"]
+        else:
+            joined.append(output)
+    return joined
 
 
 _MINIMUM = re.compile(r"^\s*([A-Za-z0-9][A-Za-z0-9._-]*)\s*>=\s*([0-9][^,;\s]*)\s*(;.*)?$")
