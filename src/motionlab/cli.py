@@ -13,7 +13,7 @@ COMMANDS = {
     "notebooks": ("motionlab.course", "main_notebooks", "write notebooks/ (student versions) from solutions/"),
     "execute": ("motionlab.course", "main_execute", "execute solution notebooks in place"),
     "data": ("motionlab.data.demo", "main", "regenerate the demo video and its ground truth under data/"),
-    "grade": ("motionlab.grading", "main", "grade a folder of student submissions with nbval"),
+    "grade": ("motionlab.grading.cli", "main", "grade a folder of student submissions with nbval"),
 }
 
 

@@ -1,0 +1,73 @@
+"""``motionlab grade SUBMISSIONS --out RESULTS`` and ``motionlab grade merge RESULTS... --out MERGED``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .batch import grade
+from .merge import merge
+from .runner import (DEFAULT_CELL_TIMEOUT, DEFAULT_MEMORY_MB, DEFAULT_SCRATCH_MB, PRIVATE_TMP_MB, SandboxUnavailable)
+
+__all__ = ["main"]
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="motionlab grade",
+        description="Grade SUBMISSIONS/<student>/<course notebook>.ipynb with nbval. "
+                    "`motionlab grade merge RESULTS... --out MERGED` combines shard results.")
+    parser.add_argument("submissions", type=Path, metavar="SUBMISSIONS", help="folder with one sub-folder per student (only read)")
+    parser.add_argument("--out", type=Path, required=True, metavar="RESULTS", help="results folder (grades.csv, summary.csv, feedback/)")
+    parser.add_argument("--jobs", type=int, default=1, metavar="N", help="notebooks graded in parallel (default 1; use the cores)")
+    parser.add_argument("--timeout", type=float, default=DEFAULT_CELL_TIMEOUT, metavar="SECONDS",
+                        help=f"seconds per cell (default {DEFAULT_CELL_TIMEOUT:g})")
+    parser.add_argument("--notebook-timeout", type=float, default=None, metavar="SECONDS",
+                        help="seconds per notebook, kernel start included (default max(600, 3 x --timeout))")
+    parser.add_argument("--memory", type=int, default=DEFAULT_MEMORY_MB, metavar="MB",
+                        help=f"address-space limit per kernel in MB, 0 for none (default {DEFAULT_MEMORY_MB})")
+    parser.add_argument("--sandbox", action="store_true",
+                        help="run each notebook under bubblewrap (bwrap): no network, no other files, nothing left behind")
+    parser.add_argument("--scratch-mb", type=int, default=DEFAULT_SCRATCH_MB, metavar="MB",
+                        help=f"with --sandbox: size of each notebook's writable scratch folder (default "
+                             f"{DEFAULT_SCRATCH_MB}; plus a private /tmp of {PRIVATE_TMP_MB})")
+    parser.add_argument("--shard", default=None, metavar="K/N",
+                        help="K/N: grade only the K-th of N deterministic slices of the students; "
+                             "auto: K and N from a Slurm array (SLURM_ARRAY_TASK_ID, _MIN, _COUNT)")
+    parser.add_argument("--course", type=Path, default=None, metavar="DIR", help="folder of the course's student notebooks "
+                                                                   "(default: notebooks/ of this checkout)")
+    parser.add_argument("--notebooks", default=None, metavar="NAMES", help="comma-separated course notebook names to grade (default all)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return parser
+
+
+def _merge_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="motionlab grade merge",
+                                     description="Combine the results of shards 1/N ... N/N into one gradebook.")
+    parser.add_argument("results", nargs="+", type=Path, metavar="RESULTS", help="the shards' results folders")
+    parser.add_argument("--out", type=Path, required=True, metavar="MERGED", help="folder for the merged gradebook")
+    return parser
+
+
+def main(argv=None) -> int:
+    """``motionlab grade ...`` and ``motionlab grade merge ...``."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if "jsonschema" not in sys.modules:  # skip the RFC 3987 grammar build, as the grading subprocesses do
+        sys.modules.setdefault("rfc3987_syntax", None)
+    try:
+        if argv[:1] == ["merge"]:
+            args = _merge_parser().parse_args(argv[1:])
+            book = merge(args.results, args.out)
+            print(f"merged {len(args.results)} shard(s): {len(book.students)} student(s), {len(book.rows)} row(s) "
+                  f"-> {args.out / 'grades.csv'}")
+            return 0
+        args = _parser().parse_args(argv)
+        names = [n.strip() for n in args.notebooks.split(",") if n.strip()] if args.notebooks else None
+        grade(args.submissions, args.out, jobs=args.jobs, timeout=args.timeout, notebook_timeout=args.notebook_timeout,
+              memory_mb=args.memory, shard=args.shard, course_dir=args.course, notebooks=names,
+              progress=not args.no_progress, sandbox=args.sandbox, scratch_mb=args.scratch_mb)
+    except (ValueError, FileNotFoundError, SandboxUnavailable) as error:
+        print(f"motionlab grade: {error}", file=sys.stderr)
+        return 2
+    return 0

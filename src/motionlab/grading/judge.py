@@ -1,0 +1,133 @@
+"""From nbval's cell records to the gradebook's rows: one status and message per check.
+
+A check passes exactly when nbval says its cell passed. The rule for a cell that hangs: nbval
+interrupts it after ``--timeout`` and the notebook runs on. A check after it that passes is
+``pass`` (the check ran the student's function and it was right), and its message names the
+interrupted cell. A check after it that fails is ``timeout``, since the interruption may be
+what broke it (an unfinished definition). If the cell could not be interrupted, the kernel is
+stopped and every check after it is ``timeout``.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+from .course import CourseNotebook, is_check_time_limit
+
+__all__ = ["Row", "judge", "notebook_rows", "clean", "cell_label"]
+
+_ANSI = re.compile(r"\x1b\[[0-9;]*[A-Za-z]")
+_ADDRESS = re.compile(r"0x[0-9a-fA-F]{6,16}")
+
+
+@dataclass(frozen=True)
+class Row:
+    student: str
+    notebook: str
+    exercise: str
+    status: str
+    message: str
+
+    def as_list(self) -> list:
+        return [self.student, self.notebook, self.exercise, self.status, self.message]
+
+
+def clean(text: str, work: Path | None = None, limit: int = 600) -> str:
+    """One line, no colour codes, no scratch paths or memory addresses (the CSVs are compared across runs)."""
+    text = _ANSI.sub("", str(text))
+    if work is not None:
+        text = text.replace(str(work) + os.sep, "").replace(str(work), ".")
+    text = _ADDRESS.sub("0xADDRESS", text)
+    text = " ".join(line.strip() for line in text.splitlines() if line.strip())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def cell_label(nb, cell_num: int) -> str:
+    """``code cell N (`its first line`)``: how a student finds the cell in their notebook."""
+    code = [c for c in nb.cells if c.cell_type == "code"]
+    first = next((line.strip() for line in code[cell_num].source.splitlines() if line.strip()), "") if cell_num < len(code) else ""
+    first = first if len(first) <= 40 else first[:37] + "..."
+    return f"code cell {cell_num}" + (f" (`{first}`)" if first else "")
+
+
+def _first(earlier: list, kind: str, **state):
+    return next((r for r in earlier if r["kind"] == kind and all(r.get(k) == v for k, v in state.items())), None)
+
+
+def judge(cell: int, records: dict, run, sub, options, work: Path | None = None) -> tuple:
+    """(status, message) of the check in nbval cell ``cell``, from the records of the whole run.
+
+    ``run`` has ``over_time``, ``returncode`` and ``log``; ``options`` has ``timeout``,
+    ``notebook_timeout``, ``memory_mb`` and ``output_wait``.
+    """
+    nb = sub.notebook
+    earlier = [records[c] for c in sorted(records) if c < cell]
+    record = records.get(cell)
+    if record is None:
+        if run.over_time:
+            return "timeout", (f"the notebook ran past the grader's limit of {options.notebook_timeout:g} s for one "
+                               f"notebook before this check ran")
+        tail = clean(" ".join(run.log.strip().splitlines()[-3:]), work, 300)
+        return "error", f"nbval did not report this check (pytest exit code {run.returncode}): {tail}"
+    kind = record["kind"]
+    interrupted = _first(earlier, "timeout", stalled=False, stopped=False)
+    if kind == "pass":
+        message = clean(record.get("stdout", ""), work)
+        if interrupted is not None:
+            message += (f" (note: {cell_label(nb, interrupted['cell'])} ran past {options.timeout:g} s and was "
+                        f"interrupted; the cells after it ran on)")
+        return "pass", message.strip()
+    if kind == "timeout" and record.get("stalled"):
+        return "timeout", (f"the kernel sent no output for {options.output_wait:g} s after the check ended and was "
+                           f"stopped (an overloaded machine?)")
+    if kind == "timeout":
+        return "timeout", f"the check ran longer than the grader's limit of {options.timeout:g} s per cell and was stopped"
+    if kind == "died":
+        return "error", f"{record['message']} while this check ran"
+    if kind == "dead":
+        died = _first(earlier, "died")
+        if died is not None:
+            return "error", f"{died['message']} in {cell_label(nb, died['cell'])}, so this check could not run"
+        stuck = _first(earlier, "timeout")
+        if stuck is not None and stuck.get("stalled"):
+            return "timeout", (f"the kernel sent no output for {options.output_wait:g} s after "
+                               f"{cell_label(nb, stuck['cell'])} and was stopped, so this check could not run")
+        if stuck is not None:
+            return "timeout", (f"{cell_label(nb, stuck['cell'])} ran past {options.timeout:g} s and could not be "
+                               f"interrupted; the kernel was stopped, so this check could not run")
+        return "error", f"{record.get('message', 'the kernel ended')} before this check ran"
+    if kind == "no-kernel":
+        return "error", f"the kernel did not start: {clean(record.get('message', ''), work, 300)}"
+    if kind == "raised":
+        ename, evalue = record.get("ename"), clean(record.get("evalue") or "", work)
+        message = evalue if ename in (None, "AssertionError", "CheckFailure") else f"{ename}: {evalue}"
+        if ename == "MemoryError" or "MemoryError" in evalue:
+            return "error", f"out of memory under the grader's limit of {options.memory_mb} MB: {message}"
+        if is_check_time_limit(evalue):
+            return "timeout", message
+        if interrupted is not None:
+            return "timeout", (f"{cell_label(nb, interrupted['cell'])} ran past {options.timeout:g} s and was "
+                               f"interrupted before this check; then the check failed: {message}")
+        return "fail", message
+    if kind == "skipped":
+        return "error", "nbval skipped this check"
+    return "error", clean(record.get("message", kind), work)
+
+
+def notebook_rows(student: str, course_nb: CourseNotebook, sub, run, options, work: Path | None = None) -> list:
+    """The rows of one graded notebook: each check judged, its changes and the notebook's notes said."""
+    records: dict = {}
+    for record in run.records:
+        records.setdefault(record["cell"], record)
+    rows = []
+    for index, check in enumerate(course_nb.checks):
+        status, message = judge(sub.check_cells[check.exercise], records, run, sub, options, work)
+        if index == 0 and sub.notes:  # said once per notebook, in its first row
+            message = "; ".join(sub.notes) + ". " + message
+        if check.exercise in sub.tampered:  # first, so that a grep for "tampered: " at the start finds it
+            message = f"tampered: {sub.tampered[check.exercise]}; graded with the course's check cell. {message}"
+        rows.append(Row(student, course_nb.name, check.exercise, status, message.strip()))
+    return rows

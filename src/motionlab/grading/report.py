@@ -1,0 +1,164 @@
+"""The gradebook and its files: grades.csv, summary.csv, feedback/, results.json and logs/.
+
+Everything but the logs is a pure function of the rows, so grading twice, or in shards merged
+afterwards, gives the same files.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+__all__ = ["STATUSES", "GRADES_COLUMNS", "RESULTS_FORMAT", "Gradebook", "write_results", "summary_text"]
+
+# A row's status; "tampered" is said in the message (a restored check keeps the status it earned).
+STATUSES = ("pass", "fail", "timeout", "error", "missing")
+GRADES_COLUMNS = ("student", "notebook", "exercise", "status", "message")
+RESULTS_FORMAT = "motionlab-grades/1"
+
+
+@dataclass
+class Gradebook:
+    """Everything the result files are made from."""
+
+    course: dict  # notebook name -> CourseNotebook (the graded selection)
+    rows: list
+    students: dict  # student -> {"ignored": [file names]}
+    ignored: list  # entries of SUBMISSIONS that are not student folders
+    options: dict
+    shard: str | None = None
+    fingerprint: str = ""
+
+    def points(self) -> dict:
+        return {(name, c.exercise): c.points for name, nb in self.course.items() for c in nb.checks}
+
+    def scores(self) -> dict:
+        """student -> {notebook: points earned}."""
+        points = self.points()
+        scores = {s: {name: 0 for name in self.course} for s in self.students}
+        for row in self.rows:
+            if row.status == "pass":
+                scores[row.student][row.notebook] += points.get((row.notebook, row.exercise), 1)
+        return scores
+
+
+# --------------------------------------------------------------------------- result files
+
+def _fmt(value) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def _sorted_rows(book: Gradebook) -> list:
+    order = {(name, c.exercise): i for name, nb in book.course.items() for i, c in enumerate(nb.checks)}
+    return sorted(book.rows, key=lambda r: (r.student, r.notebook, order.get((r.notebook, r.exercise), 10**6), r.exercise))
+
+
+def _csv_text(header, rows) -> str:
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(header)
+    writer.writerows(rows)
+    return buffer.getvalue()
+
+
+def _feedback(book: Gradebook, student: str, rows: list, scores: dict) -> str:
+    points = book.points()
+    total = sum(scores.values())
+    maximum = sum(nb.max_points for nb in book.course.values())
+    lines = [f"# Feedback for {student}", "", f"Score: **{_fmt(total)} of {_fmt(maximum)}** points.", ""]
+    for name, nb in book.course.items():
+        lines += [f"## {name}: {_fmt(scores[name])} of {_fmt(nb.max_points)}", ""]
+        mine = [r for r in rows if r.notebook == name]
+        if mine and all(r.status == "missing" for r in mine):
+            lines += [f"Not submitted ({len(mine)} exercise(s)).", ""]
+            continue
+        for row in mine:
+            worth = points.get((name, row.exercise), 1)
+            earned = worth if row.status == "pass" else 0
+            lines.append(f"- `{row.exercise}`: **{row.status}** ({_fmt(earned)} of {_fmt(worth)})"
+                         + (f". {row.message}" if row.message else ""))
+        lines.append("")
+    ignored = book.students.get(student, {}).get("ignored", [])
+    if ignored:
+        lines += ["## Files not graded", "",
+                  "Only the course's notebook names are graded: " + ", ".join(f"`{n}`" for n in book.course) + ".", ""]
+        lines += [f"- `{name}`" for name in ignored] + [""]
+    return "\n".join(lines)
+
+
+def write_results(out: Path, book: Gradebook, logs: dict | None = None) -> None:
+    """Write grades.csv, summary.csv, feedback/, results.json (and logs/) into ``out``."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    for stale in ("feedback", "logs"):
+        shutil.rmtree(out / stale, ignore_errors=True)
+    rows = _sorted_rows(book)
+    (out / "grades.csv").write_text(_csv_text(GRADES_COLUMNS, [r.as_list() for r in rows]), encoding="utf-8")
+    scores = book.scores()
+    stems = [Path(name).stem for name in book.course]
+    maximum = sum(nb.max_points for nb in book.course.values())
+    summary = [[s, *(_fmt(scores[s][n]) for n in book.course), _fmt(sum(scores[s].values())), _fmt(maximum)]
+               for s in sorted(book.students)]
+    (out / "summary.csv").write_text(_csv_text(["student", *stems, "total", "out_of"], summary), encoding="utf-8")
+    feedback = out / "feedback"
+    feedback.mkdir()
+    by_student: dict = {}
+    for row in rows:
+        by_student.setdefault(row.student, []).append(row)
+    for student in sorted(book.students):
+        text = _feedback(book, student, by_student.get(student, []), scores[student])
+        (feedback / f"{student}.md").write_text(text, encoding="utf-8")
+    meta = {
+        "format": RESULTS_FORMAT,
+        "course": {"fingerprint": book.fingerprint,
+                   "notebooks": {name: [[c.exercise, c.points] for c in nb.checks] for name, nb in book.course.items()}},
+        "options": book.options,
+        "shard": book.shard,
+        "students": {s: book.students[s] for s in sorted(book.students)},
+        "ignored": sorted(book.ignored),
+    }
+    (out / "results.json").write_text(json.dumps(meta, indent=1, ensure_ascii=False, sort_keys=True) + "\n",
+                                      encoding="utf-8")
+    if logs:
+        for (student, name), text in sorted(logs.items()):
+            target = out / "logs" / student / f"{Path(name).stem}.log"
+            target.parent.mkdir(parents=True, exist_ok=True)
+            target.write_text(text, encoding="utf-8")
+
+
+def summary_text(book: Gradebook, out: Path, seconds: float, jobs: int) -> str:
+    """The one-screen summary printed after grading."""
+    counts = {status: 0 for status in STATUSES}
+    for row in book.rows:
+        counts[row.status] = counts.get(row.status, 0) + 1
+    tampered = [r for r in book.rows if r.message.startswith("tampered:")]
+    scores = book.scores()
+    totals = sorted(sum(s.values()) for s in scores.values())
+    maximum = sum(nb.max_points for nb in book.course.values())
+    graded = len({(r.student, r.notebook) for r in book.rows if r.status != "missing"})
+    lines = [f"graded {len(book.students)} student(s), {graded} notebook(s) in {seconds:.1f} s with --jobs {jobs}"
+             + (f" (shard {book.shard})" if book.shard else ""),
+             "rows: " + ", ".join(f"{n} {s}" for s, n in counts.items() if n)]
+    if totals:
+        lines.append(f"total score: median {_fmt(float(totals[len(totals) // 2]))}, min {_fmt(totals[0])}, "
+                     f"max {_fmt(totals[-1])} (out of {_fmt(maximum)})")
+    if tampered:
+        lines.append(f"tampered check cells (restored and graded): {len(tampered)}")
+    by_content = [r for r in book.rows if "check cells matched by their content" in r.message]
+    if by_content:
+        lines.append(f"notebooks without usable course metadata (check cells matched by their content): {len(by_content)}")
+    problems = sorted({(r.student, r.notebook, r.message) for r in book.rows if r.status == "error"})
+    if problems:
+        lines.append("errors:")
+        lines += [f"  {s} / {n}: {m[:100]}" for s, n, m in problems[:8]]
+        if len(problems) > 8:
+            lines.append(f"  ... and {len(problems) - 8} more in grades.csv")
+    ignored = [f"{s}/{f}" for s, info in sorted(book.students.items()) for f in info["ignored"]] + book.ignored
+    if ignored:
+        lines.append(f"not graded ({len(ignored)}): " + ", ".join(ignored[:6]) + (" ..." if len(ignored) > 6 else ""))
+    lines.append(f"results: {out / 'grades.csv'}, summary.csv, feedback/")
+    return "\n".join(lines)
