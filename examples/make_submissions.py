@@ -10,7 +10,11 @@ situation built from ``solutions/00_getting_started.ipynb`` (the reference code)
 - ``cleo lee``: a correct ``to_gray`` whose check cell was deleted: the grader restores it, the
   row passes and says "tampered";
 - ``dévi``: ``to_gray`` that calls ``cv2.cvtColor``, the function the exercise replaces: fail;
-- ``eve``: a notebook cut off halfway (invalid JSON): an error row; and a ``notes.txt``, not graded.
+- ``eve``: a notebook cut off halfway (invalid JSON): an error row; and a ``notes.txt``, not graded;
+- ``fay``: the answer key, ``solutions/00_getting_started.ipynb`` itself, handed in as a sanity
+  check: full marks, its check cells matched by their content (it has no course metadata);
+- ``gus``: every exercise done in a notebook that lost all its ``metadata.motionlab`` (copied into
+  a fresh notebook, or saved by another editor): full marks, matched by content too.
 
 The test suite grades this folder and checks every row against :func:`expected`, which
 says what these faults imply, so it needs no stored copy of the grader's output.
@@ -32,7 +36,7 @@ NOTEBOOK = "00_getting_started.ipynb"
 SHORTCUT = ('def to_gray(frame):\n    """Gray by calling OpenCV: the shortcut the check refuses."""\n'
             "    return cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)")
 
-STUDENTS = ("ada", "ben", "cleo lee", "dévi", "eve")
+STUDENTS = ("ada", "ben", "cleo lee", "dévi", "eve", "fay", "gus")
 
 
 def expected(student: str, notebook: str, exercise: str) -> tuple:
@@ -49,6 +53,8 @@ def expected(student: str, notebook: str, exercise: str) -> tuple:
         return "fail", "your function calls cv2.cvtColor"
     if student == "eve":
         return "error", "not valid JSON"
+    if student in ("fay", "gus"):
+        return "pass", "cases passed"
     raise KeyError(student)
 
 
@@ -72,6 +78,12 @@ def make(out: Path = OUT, root: Path = ROOT) -> None:
     (out / "eve").mkdir(parents=True)
     (out / "eve" / NOTEBOOK).write_text(text[: len(text) // 2], encoding="utf-8")
     (out / "eve" / "notes.txt").write_text("questions for the tutorial\n", encoding="utf-8")
+    save("fay", solution_nb)
+    stripped = filled_in(student_nb, solution_nb)
+    stripped.metadata.pop("motionlab", None)
+    for cell in stripped.cells:
+        cell.metadata.pop("motionlab", None)
+    save("gus", stripped)
 
 
 if __name__ == "__main__":
