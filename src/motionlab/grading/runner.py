@@ -5,11 +5,13 @@ files) and one ``pytest --nbval-lax`` subprocess with the grader's plugin, bound
 notebook's time limit. Its report comes back through a pipe, its output through another (kept
 up to :data:`MAX_LOG_BYTES`), so nothing the notebook does in its folder can change them.
 
-With ``sandbox=True`` the subprocess runs under bubblewrap (``bwrap``): the system and the Python
-environment are mounted read-only, the scratch copy is a size-limited memory file system (the
-only writable place, with a private ``/tmp`` of its own), and nothing else is there: no
-submissions, no results, no home folder. It has no network, its own PID namespace (everything
-in it ends with the notebook) and dies with the grader.
+With ``sandbox=True`` the subprocess runs under bubblewrap (``bwrap``): the system (``/usr``, a
+few files of ``/etc``) and the Python environment are mounted read-only, and nothing else is
+there: no submissions, no results, no home folder, no other scratch copy. The only writable
+places are size-limited memory file systems of its own: the scratch copy (``--scratch-mb``), a
+private ``/tmp`` and ``/dev/shm``. It has no network (not even the host's 127.0.0.1), its own
+PID namespace (everything in it ends with the notebook), no capabilities, a minimal
+environment (no tokens of the grader's user), and it dies with the grader.
 """
 
 from __future__ import annotations
@@ -34,6 +36,12 @@ DEFAULT_NOTEBOOK_TIMEOUT = 600.0
 DEFAULT_MEMORY_MB = 4096
 DEFAULT_SCRATCH_MB = 1024
 PRIVATE_TMP_MB = 256
+SHARED_MEMORY_MB = 64
+# What of /etc the dynamic loader, Python, fontconfig and the kernel's sockets need; not the rest
+# (keys, passwords and the host's configuration stay out of sight).
+SYSTEM_ETC = tuple(f"/etc/{name}" for name in (
+    "ld.so.cache", "ld.so.conf", "ld.so.conf.d", "alternatives", "localtime", "timezone", "passwd", "group",
+    "nsswitch.conf", "hosts", "host.conf", "fonts", "mime.types", "os-release", "machine-id"))
 MAX_COPY_BYTES = 200 * 1024 * 1024
 MAX_LOG_BYTES = 2 * 1024 * 1024
 KERNEL_STARTUP_SECONDS = 120
@@ -172,10 +180,10 @@ def _outermost(paths) -> list:
 def sandbox_command(bwrap: str, work: Path, source: Path, hidden, options: Options) -> list:
     """bwrap's arguments: ``work`` an empty, size-limited, writable folder (``source`` read-only beside it)."""
     args = [bwrap, "--die-with-parent", "--unshare-all", "--new-session", "--cap-drop", "ALL"]
-    for top in ("/usr", "/etc", "/opt", "/bin", "/sbin", "/lib", "/lib32", "/lib64", "/libx32"):
+    for top in ("/usr", "/bin", "/sbin", "/lib", "/lib32", "/lib64", "/libx32", *SYSTEM_ETC):
         if os.path.islink(top):
             args += ["--symlink", os.readlink(top), top]
-        elif os.path.isdir(top):
+        elif os.path.exists(top):
             args += ["--ro-bind", top, top]
     binds = {}
     for path in _python_paths():
@@ -183,17 +191,20 @@ def sandbox_command(bwrap: str, work: Path, source: Path, hidden, options: Optio
         binds.setdefault(path, real)
         binds.setdefault(real, real)
     for target in _outermost(binds):
-        if not any(Path(target).is_relative_to(top) for top in ("/usr", "/etc", "/opt")):
+        if not Path(target).is_relative_to("/usr"):
             args += ["--ro-bind", binds[target], target]
+    # Every writable file system is a size-limited tmpfs: the scratch folder, /tmp and /dev/shm.
     args += ["--dev", "/dev", "--proc", "/proc",
              "--size", str(PRIVATE_TMP_MB * 2**20), "--tmpfs", "/tmp",
+             "--size", str(SHARED_MEMORY_MB * 2**20), "--tmpfs", "/dev/shm",
              "--size", str(int(options.scratch_mb) * 2**20), "--tmpfs", str(work),
              "--ro-bind", str(source), SANDBOX_INPUT]
-    bound = [t for t in binds]
     for secret in hidden:  # a submissions, results or home folder inside a bound one: empty there
         secret = os.path.realpath(secret)
-        if any(Path(secret).is_relative_to(b) for b in bound) and os.path.isdir(secret):
-            args += ["--tmpfs", secret]
+        if any(Path(secret).is_relative_to(b) for b in binds) and os.path.isdir(secret):
+            args += ["--tmpfs", secret, "--remount-ro", secret]
+    # The root bwrap builds (the mount points above) and /dev are read-only too.
+    args += ["--remount-ro", "/dev", "--remount-ro", "/"]
     return args + ["--chdir", str(work), "--"]
 
 
