@@ -9,6 +9,7 @@ both gradebooks are identical and at full marks. The CPU seconds of the grading 
 
     python benchmarks/bench_grading.py                          # every notebook in solutions/
     python benchmarks/bench_grading.py --notebooks 00_getting_started.ipynb --students 20
+    python benchmarks/bench_grading.py --notebooks 00_getting_started.ipynb --students 8 --sandbox   # under bwrap
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ def main(argv=None) -> int:
     parser.add_argument("--students", type=int, default=20)
     parser.add_argument("--notebooks", default=None, help="comma-separated names (default: every solution notebook)")
     parser.add_argument("--timeout", type=float, default=300)
+    parser.add_argument("--sandbox", action="store_true", help="grade under bubblewrap (motionlab grade --sandbox)")
     args = parser.parse_args(argv)
     names = (args.notebooks.split(",") if args.notebooks
              else [p.name for p in sorted((ROOT / "solutions").glob("[0-9][0-9]_*.ipynb"))])
@@ -49,14 +51,15 @@ def main(argv=None) -> int:
             for i in range(args.students):
                 (tmp / "class" / f"student {i:02d}").mkdir(parents=True, exist_ok=True)
                 nbformat.write(nb, tmp / "class" / f"student {i:02d}" / name)
-        print(f"{args.students} full submissions of {', '.join(names)}; {os.cpu_count()} CPUs", flush=True)
+        print(f"{args.students} full submissions of {', '.join(names)}; {os.cpu_count()} CPUs"
+              + ("; under --sandbox" if args.sandbox else ""), flush=True)
         seconds = {}
         for jobs in (1, 2):
             load = os.getloadavg()[0]
             cpu = resource.getrusage(resource.RUSAGE_CHILDREN)
             start = time.perf_counter()
             grading.grade(tmp / "class", tmp / f"jobs{jobs}", jobs=jobs, timeout=args.timeout, notebooks=names,
-                          progress=False, echo=None)
+                          progress=False, echo=None, sandbox=args.sandbox)
             seconds[jobs] = time.perf_counter() - start
             used = resource.getrusage(resource.RUSAGE_CHILDREN)
             cpu_seconds = used.ru_utime + used.ru_stime - cpu.ru_utime - cpu.ru_stime

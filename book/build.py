@@ -16,7 +16,9 @@ Two steps, both offline:
      "Show solution" toggle (myst-nb's ``hide-input`` tag with per-cell prompts);
    - each written answer (``<!-- BEGIN ANSWER -->`` ... ``<!-- END ANSWER -->``) is folded
      behind "Show answer";
-   - the student notebooks ``notebooks/NN_topic.ipynb`` are copied beside them for download.
+   - the student notebooks ``notebooks/NN_topic.ipynb`` are copied beside them for download;
+
+   and the guides written as pages (``book/instructors.md``, :data:`GUIDES`) are copied as they are.
 
    A notebook with an unexecuted code cell or a stored error is refused here: the book
    shows stored outputs (``nb_execution_mode = "off"``), so it would show a broken lesson.
@@ -49,6 +51,7 @@ LEARNING_PATH_MARKER = "<!-- learning-path -->"
 # site has no network to reach it, and needs none: the theme's Font Awesome script draws them.
 CDN_FONT_AWESOME = re.compile(r'<link\s+rel="stylesheet"\s+href="https?://[^"]*/font-awesome[^"]*"\s*/?>\s*')
 SOLUTION_PROMPTS = {"code_prompt_show": "Show solution", "code_prompt_hide": "Hide solution"}
+GUIDES = ("instructors.md",)  # pages after the chapters (book/intro.md's second table of contents)
 
 
 class BookError(RuntimeError):
@@ -202,6 +205,8 @@ def stage(root: Path, stage_dir: Path) -> list[str]:
     if LEARNING_PATH_MARKER not in intro:
         raise BookError(f"book/intro.md has lost its {LEARNING_PATH_MARKER} marker")
     _write_if_changed(stage_dir / "index.md", intro.replace(LEARNING_PATH_MARKER, learning_path(root, chapters)))
+    for guide in GUIDES:
+        _write_if_changed(stage_dir / guide, (BOOK / guide).read_text(encoding="utf-8"))
     for stale in [*stage_dir.glob("*.ipynb"), *stage_dir.glob(f"{STUDENT_DIR}/*.ipynb")]:
         if stale.relative_to(stage_dir).as_posix() not in wanted:  # a chapter removed from solutions/
             stale.unlink()

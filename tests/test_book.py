@@ -47,6 +47,7 @@ book = _load_module("motionlab_book_build", ROOT / "book" / "build.py")
 extension = _load_module("motionlab_book_extension", ROOT / "book" / "_ext" / "motionlab_book.py")
 CHAPTER_PATHS = book.chapter_paths(COURSE_ROOT)
 CHAPTERS = [path.stem for path in CHAPTER_PATHS]
+GUIDES = [Path(name).stem for name in book.GUIDES]  # pages after the chapters: the instructor's guide
 
 
 # -- The staging step, on small notebooks written here ----------------------------------------
@@ -228,6 +229,35 @@ def test_chapter_links_to_its_student_notebook_colab_and_binder(site, name):
                      links.group(1))
     assert re.search(rf'href="https://mybinder\.org/v2/gh/[\w.-]+/[\w.-]+/[\w.-]+\?labpath=notebooks%2F{name}\.ipynb"',
                      links.group(1))
+
+
+def test_the_instructors_guide_is_a_page_of_its_own_reachable_from_every_page(site):
+    html = (site / "instructors.html").read_text(encoding="utf-8")
+    article = re.search(r'<article class="bd-article"[^>]*>(.*?)</article>', html, re.DOTALL).group(1)
+    titles = [re.sub("<[^>]+>", "", t).strip() for t in re.findall(r"<h1\b[^>]*>(.*?)</h1>", article, re.DOTALL)]
+    assert titles == ["The instructor’s guide"] or titles == ["The instructor's guide"], titles
+    table = re.search(r"<table\b.*?</table>", article, re.DOTALL)
+    assert table, "the statuses table did not render as a table"
+    assert re.findall(r"<td><p><code[^>]*><span class=\"pre\">(\w+)</span></code></p></td>", table.group(0)) == \
+        ["pass", "fail", "timeout", "error", "missing"]
+    for section in ("grading-a-class", "classes-that-outgrow-one-machine-shards", "untrusted-code-sandbox", "publishing"):
+        assert f'id="{section}"' in article, section
+    intro = (site / "index.html").read_text(encoding="utf-8")
+    assert re.search(r'<a class="reference internal" href="instructors.html">', intro), "the introduction links the guide"
+    for name in ["index", *CHAPTERS]:
+        nav = re.search(r'<nav class="[^"]*\bbd-docs-nav\b[^"]*".*?</nav>', (site / f"{name}.html").read_text(encoding="utf-8"),
+                        re.DOTALL).group(0)
+        assert 'href="instructors.html"' in nav, f"{name}: the table of contents does not list the guide"
+
+
+@pytest.mark.browser
+def test_the_instructors_guide_opens_from_the_table_of_contents(reader):
+    page = reader("index.html")
+    page.page.locator('nav.bd-docs-nav a[href="instructors.html"]').click()
+    page.page.wait_for_url("**/instructors.html", timeout=20000)
+    guide = reader("instructors.html")
+    assert guide.problems == [], guide.problems
+    assert guide.page.locator("article table").count() >= 1 and guide.page.locator("article h1").count() == 1
 
 
 def test_the_site_needs_no_network(site):
@@ -444,7 +474,7 @@ def test_animations_play_beside_their_static_figures(reader, name):
 
 
 def test_previous_and_next_follow_the_course_order(site):
-    order = ["index", *CHAPTERS]
+    order = ["index", *CHAPTERS, *GUIDES]
     for position, name in enumerate(order):
         html = (site / f"{name}.html").read_text(encoding="utf-8")
         following = re.findall(r'<a class="right-next"\s+href="([^"]+)"', html)

@@ -384,3 +384,20 @@ def test_a_missing_bwrap_is_an_error_before_anything_is_graded(tiny, tmp_path, m
     with pytest.raises(runner.SandboxUnavailable, match=r"needs bubblewrap \(bwrap\).*apt-get install bubblewrap"):
         grading.grade(tmp_path / "class", tmp_path / "out", sandbox=True, course_dir=tiny.notebooks, progress=False)
     assert not (tmp_path / "out").exists()
+
+
+# --------------------------------------------------------------------------- what the plugin reads of nbval
+
+def test_nbval_still_has_what_the_plugin_reads():
+    """The plugin reads nbval's items and notebook, never replaces their methods; this says at once
+    when an nbval release renames what it reads (the end-to-end tests would only show odd rows)."""
+    import inspect
+
+    from nbval import plugin
+
+    cell_init = inspect.getsource(plugin.IPyNbCell.__init__)
+    for attribute in ("self.cell_num", "self.cell", "self.test_outputs", "self.output_timeout"):
+        assert f"{attribute} = " in cell_init, attribute
+    assert "self.timed_out = False" in inspect.getsource(plugin.IPyNbFile.__init__)
+    assert "self.parent.timed_out = True" in inspect.getsource(plugin.IPyNbCell.runtest)
+    assert issubclass(plugin.NbCellError, Exception) and hasattr(plugin.IPyNbFile, "kernel")
