@@ -63,7 +63,9 @@ def main(argv=None) -> int:
             seconds[jobs] = time.perf_counter() - start
             used = resource.getrusage(resource.RUSAGE_CHILDREN)
             cpu_seconds = used.ru_utime + used.ru_stime - cpu.ru_utime - cpu.ru_stime
-            print(f"--jobs {jobs}: {seconds[jobs]:7.1f} s wall, {cpu_seconds:7.1f} s CPU of the graders' processes "
+            cpu_text = ("CPU not counted (getrusage does not see the processes under bwrap)" if args.sandbox
+                        else f"{cpu_seconds:7.1f} s CPU of the graders' processes")
+            print(f"--jobs {jobs}: {seconds[jobs]:7.1f} s wall, {cpu_text} "
                   f"(1-min load average before {load:.1f}, after {os.getloadavg()[0]:.1f})", flush=True)
         same = all((tmp / "jobs1" / f).read_bytes() == (tmp / "jobs2" / f).read_bytes()
                    for f in ("grades.csv", "summary.csv"))

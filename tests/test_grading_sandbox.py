@@ -245,3 +245,27 @@ def test_without_the_sandbox_the_same_attacks_succeed(tmp_path):
     assert (out / "pwned.txt").exists() and connections and (outside / "pwned").exists()
     assert grades[("aaa-honest", ALPHA, "double")] == ("pass", "double: 3 cases passed")
     shutil.rmtree(tmp_path / "class", ignore_errors=True)
+
+
+def test_an_honest_class_grades_the_same_with_and_without_the_sandbox(tmp_path):
+    """Same grades.csv, summary.csv and feedback: the sandbox changes what a notebook can reach, not its grade."""
+    _require_bwrap()
+    from test_grading import BETA, WRONG_NEGATE, check_cell
+
+    tiny = Course(tmp_path / "course")
+    S = tmp_path / "class"
+    write(S / "correct", ALPHA, tiny.solved(ALPHA))
+    write(S / "correct", BETA, tiny.solved(BETA))
+    nb = tiny.solved(ALPHA, negate=WRONG_NEGATE)
+    nb.cells.remove(check_cell(nb, "double"))
+    write(S / "careless", ALPHA, nb)
+    write(S / "careless", BETA, tiny.solved(BETA, hypot="def hypot(x, y):\n    return abs(x) + abs(y)"))
+    files = {}
+    for sandbox in (False, True):
+        out = tmp_path / f"sandbox-{sandbox}"
+        grading.grade(S, out, jobs=2, timeout=CELL_TIMEOUT, notebook_timeout=NOTEBOOK_TIMEOUT, course_dir=tiny.notebooks,
+                      sandbox=sandbox, progress=False, echo=None)
+        files[sandbox] = {p.relative_to(out).as_posix(): p.read_bytes() for p in sorted(out.rglob("*.*"))
+                          if p.suffix in (".csv", ".md")}
+    assert files[True] == files[False] and len(files[True]) == 4
+    assert read_summary(tmp_path / "sandbox-True")["correct"]["total"] == "4"

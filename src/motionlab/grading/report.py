@@ -13,6 +13,8 @@ import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
+from .stages import MATCHED_BY_CONTENT
+
 __all__ = ["STATUSES", "GRADES_COLUMNS", "RESULTS_FORMAT", "Gradebook", "write_results", "summary_text"]
 
 # A row's status; "tampered" is said in the message (a restored check keeps the status it earned).
@@ -148,7 +150,7 @@ def summary_text(book: Gradebook, out: Path, seconds: float, jobs: int) -> str:
                      f"max {_fmt(totals[-1])} (out of {_fmt(maximum)})")
     if tampered:
         lines.append(f"tampered check cells (restored and graded): {len(tampered)}")
-    by_content = [r for r in book.rows if "check cells matched by their content" in r.message]
+    by_content = [r for r in book.rows if MATCHED_BY_CONTENT in r.message]  # said in a notebook's first row
     if by_content:
         lines.append(f"notebooks without usable course metadata (check cells matched by their content): {len(by_content)}")
     problems = sorted({(r.student, r.notebook, r.message) for r in book.rows if r.status == "error"})

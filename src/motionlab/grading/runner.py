@@ -237,7 +237,7 @@ def _subprocess_env(job: Path, options: Options) -> dict:
     return _sandbox_env(env) if options.sandbox else env
 
 
-def _pytest_args(job: Path, notebook: Path, options: Options, report_fd: int) -> list:
+def _pytest_args(notebook: Path, options: Options, report_fd: int) -> list:
     return ["-p", "nbval.plugin", "-p", "motionlab.grading.nbval_plugin", "-p", "no:cacheprovider", "--noconftest",
             "-c", os.devnull, "--rootdir", str(notebook.parent), "--color=no", "-q", "-rfE",
             "--nbval-lax", "--nbval-current-env", f"--nbval-cell-timeout={options.timeout:g}",
@@ -273,7 +273,7 @@ def run_nbval(job: Path, notebook: Path, options: Options, bwrap: str | None = N
         command = sandbox_command(bwrap, work, work, hidden, options) + inner
     else:
         command = [sys.executable, "-c", _BOOTSTRAP]
-    command += _pytest_args(job, notebook, options, report_write)
+    command += _pytest_args(notebook, options, report_write)
     report, log = [], []
     readers = [threading.Thread(target=_drain, args=(report_read, report, MAX_LOG_BYTES), daemon=True),
                threading.Thread(target=_drain, args=(log_read, log, MAX_LOG_BYTES), daemon=True)]
@@ -283,6 +283,10 @@ def run_nbval(job: Path, notebook: Path, options: Options, bwrap: str | None = N
         process = subprocess.Popen(command, cwd=work, env=_subprocess_env(job, options), stdin=subprocess.DEVNULL,
                                    stdout=log_write, stderr=subprocess.STDOUT, start_new_session=True,
                                    pass_fds=(report_write,))
+    except BaseException:
+        os.close(report_read)
+        os.close(log_read)
+        raise
     finally:
         os.close(report_write)
         os.close(log_write)

@@ -20,7 +20,7 @@ from motionlab import course as course_tool
 
 from .course import COURSE, COURSE_KERNELS, Check, CourseNotebook, nbformat
 
-__all__ = ["MAX_NOTEBOOK_BYTES", "NBVAL_TAGS", "CHANGE_KINDS", "Change", "Submission", "Prepared", "PREPARE",
+__all__ = ["MAX_NOTEBOOK_BYTES", "NBVAL_TAGS", "CHANGE_KINDS", "MATCHED_BY_CONTENT", "NOTE_BY_CONTENT", "Change", "Submission", "Prepared", "PREPARE",
            "read", "identify", "restore_checks", "clear_outputs", "dedupe_ids", "index_checks",
            "prepare_submission", "read_notebook"]
 
@@ -41,7 +41,8 @@ CHANGE_KINDS = {
     "deleted": "check cell deleted",
 }
 
-NOTE_BY_CONTENT = "course metadata missing; check cells matched by their content"
+MATCHED_BY_CONTENT = "check cells matched by their content"
+NOTE_BY_CONTENT = f"course metadata missing; {MATCHED_BY_CONTENT}"
 
 
 @dataclass(frozen=True)
@@ -186,7 +187,7 @@ def identify(sub: Submission) -> None:
             sub.error = f"this is the course's {meta.get('notebook')!r}, saved under the name {name!r}"
         else:
             _identify_by_content(sub, f"course metadata names no course notebook ({meta.get('notebook')!r}); "
-                                      f"check cells matched by their content")
+                                      f"{MATCHED_BY_CONTENT}")
     else:
         _identify_by_content(sub, NOTE_BY_CONTENT)
     if sub.error is None:
