@@ -234,8 +234,9 @@ def test_chapter_links_to_its_student_notebook_colab_and_binder(site, name):
 def test_the_instructors_guide_is_a_page_of_its_own_reachable_from_every_page(site):
     html = (site / "instructors.html").read_text(encoding="utf-8")
     article = re.search(r'<article class="bd-article"[^>]*>(.*?)</article>', html, re.DOTALL).group(1)
-    titles = [re.sub("<[^>]+>", "", t).strip() for t in re.findall(r"<h1\b[^>]*>(.*?)</h1>", article, re.DOTALL)]
-    assert titles == ["The instructor’s guide"] or titles == ["The instructor's guide"], titles
+    titles = [re.sub("<[^>]+>", "", re.sub(r'<a class="headerlink".*?</a>', "", t)).strip()
+              for t in re.findall(r"<h1\b[^>]*>(.*?)</h1>", article, re.DOTALL)]
+    assert titles == ["The instructor’s guide"], titles  # Sphinx's smart quotes
     table = re.search(r"<table\b.*?</table>", article, re.DOTALL)
     assert table, "the statuses table did not render as a table"
     assert re.findall(r"<td><p><code[^>]*><span class=\"pre\">(\w+)</span></code></p></td>", table.group(0)) == \
