@@ -282,7 +282,9 @@ def test_a_cell_that_could_not_be_interrupted_times_out_every_check_after_it():
 
 
 def test_the_checks_own_time_limit_is_a_timeout_and_a_death_an_error():
-    message = "double: " + grading.course._TIME_LIMIT_MESSAGE.format(case="x=1", seconds=2.0) + " Look for a loop."
+    from motionlab.checks._core import TIME_LIMIT
+
+    message = "double: " + TIME_LIMIT.format(label="x=1", seconds=2.0) + ". Look for a loop."
     assert is_check_time_limit(message) and not is_check_time_limit("double: case 'x=1': expected 2, got 3")
     rows = judged(HANGING, [{"cell": 3, "kind": "raised", "ename": "CheckFailure", "evalue": message},
                             {"cell": 4, "kind": "died", "message": "the kernel was killed by SIGSEGV"},

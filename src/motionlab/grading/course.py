@@ -17,25 +17,9 @@ __all__ = ["COURSE", "COURSE_KERNELS", "Check", "CourseNotebook", "load_course",
 COURSE = course_tool.COURSE_NAME
 COURSE_KERNELS = ("python3", "motionlab")
 
-# The check machinery's time-limit message (checks/_core.py, run_check): a check that stopped a
-# student's function for running too long is a timeout, not a wrong answer.
-# LOCAL COPY until checks/_core.py exposes it: _core.TIME_LIMIT_MESSAGE, a format string with
-# {case} and {seconds} fields, is what run_check should raise, and the grader matches it here.
-_TIME_LIMIT_MESSAGE = getattr(_core, "TIME_LIMIT_MESSAGE", "case '{case}' took longer than {seconds:g} s and was stopped.")
-
-
-def _time_limit_pattern(template: str) -> re.Pattern:
-    """A regex for any message the template makes (its fields as wildcards)."""
-    parts = re.split(r"\{(\w+)(?::[^}]*)?\}", template)
-    literal, fields = parts[0::2], parts[1::2]
-    wild = {"seconds": r"[\d.e+-]+"}
-    pattern = re.escape(literal[0])
-    for name, text in zip(fields, literal[1:]):
-        pattern += wild.get(name, r".*?") + re.escape(text)
-    return re.compile(pattern)
-
-
-_TIME_LIMIT = _time_limit_pattern(_TIME_LIMIT_MESSAGE)
+# A check that stopped the student's function for running too long is a timeout, not a wrong
+# answer: the grader knows it by the check machinery's own message (checks/_core.py, one constant).
+_TIME_LIMIT = re.compile(_core.TIME_LIMIT_PATTERN)
 
 
 def is_check_time_limit(message: str) -> bool:
