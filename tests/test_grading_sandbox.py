@@ -226,19 +226,23 @@ def test_the_scratch_disk_is_size_limited(sandboxed):
 
 
 def test_without_the_sandbox_the_same_attacks_succeed(tmp_path):
-    """The control: unsandboxed (as the README warns), reading, writing the results, the network and
-    writing outside the scratch copy all work, so the rows above are not passes by accident."""
+    """The control: unsandboxed (as the guide warns), reading, writing the results, the network,
+    writing outside the scratch copy and leaving a process behind all work, so the rows above are
+    not passes by accident."""
     tiny = Course(tmp_path / "course")
     S, out, outside = tmp_path / "class", tmp_path / "results", tmp_path / "outside"
     listener = Listener()
     try:
-        build(tiny, S, out, outside, listener.port, home=False, only={"reader", "vandal", "network", "escaper"})
+        build(tiny, S, out, outside, listener.port, home=False, only={"reader", "vandal", "network", "escaper", "forker"})
         grading.grade(S, out, jobs=2, timeout=CELL_TIMEOUT, notebook_timeout=NOTEBOOK_TIMEOUT, course_dir=tiny.notebooks,
                       notebooks=[ALPHA], progress=False, echo=None)
-        connections = list(listener.connections)
+        connections, left = list(listener.connections), survivors()
     finally:
         listener.close()
         Path(f"/tmp/{TOKEN}").unlink(missing_ok=True)
+        for pid in survivors():  # the forker's sleeper, which the unsandboxed grader cannot end
+            os.kill(pid, 9)
+    assert left, "without the sandbox the forked process outlives its notebook"
     grades = read_grades(out)
     for student in ("reader", "vandal", "network", "escaper"):
         assert grades[(student, ALPHA, "double")][0] == "fail", student
