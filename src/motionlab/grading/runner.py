@@ -16,6 +16,7 @@ environment (no tokens of the grader's user), and it dies with the grader.
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import shutil
@@ -155,16 +156,19 @@ def require_sandbox() -> str:
     return bwrap
 
 
-def _python_paths() -> list:
-    """The folders the grading subprocess's Python needs: its prefixes and import path, and the course's data."""
+@functools.lru_cache(maxsize=1)
+def _python_paths() -> tuple:
+    """The folders the grading subprocess's Python needs: its prefixes, its import path (asked of a
+    Python started as the subprocess will be, so not the grader's own script folder), the course's data."""
     import motionlab
 
+    asked = subprocess.run([sys.executable, "-c", "import json, sys; print(json.dumps(sys.path))"], cwd="/",
+                           env=_sandbox_env(dict(os.environ)), capture_output=True, text=True, check=True)
     paths = [sys.prefix, sys.exec_prefix, sys.base_prefix, sys.base_exec_prefix]
-    paths += [p for p in sys.path if p and os.path.isabs(p)]
-    paths += [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p and os.path.isabs(p)]
+    paths += [p for p in json.loads(asked.stdout) if p and os.path.isabs(p)]
     checkout = Path(motionlab.__file__).resolve().parents[2]
     paths.append(str(checkout / "data"))  # motionlab.data's demo video (solutions/ stays out of sight)
-    return [p for p in dict.fromkeys(paths) if os.path.exists(p)]
+    return tuple(p for p in dict.fromkeys(paths) if os.path.exists(p))
 
 
 def _outermost(paths) -> list:
