@@ -273,3 +273,27 @@ def test_an_honest_class_grades_the_same_with_and_without_the_sandbox(tmp_path):
                           if p.suffix in (".csv", ".md")}
     assert files[True] == files[False] and len(files[True]) == 4
     assert read_summary(tmp_path / "sandbox-True")["correct"]["total"] == "4"
+
+
+def test_the_recorded_example_grades_as_its_faults_imply_under_the_sandbox(tmp_path):
+    """The real course (OpenCV, Matplotlib, the course's data) runs under the sandbox: three students of
+    examples/submissions/ graded with --sandbox get the rows examples/make_submissions.py says their faults imply."""
+    _require_bwrap()
+    root = Path(__file__).resolve().parents[1]
+    if not (root / "notebooks" / "00_getting_started.ipynb").exists():
+        pytest.skip("notebooks/00_getting_started.ipynb is not there yet")
+    sys.path.insert(0, str(root / "examples"))
+    try:
+        import make_submissions
+    finally:
+        sys.path.remove(str(root / "examples"))
+    chosen = ("ada", "dévi", "gus")  # full marks, the cv2.cvtColor shortcut, no course metadata
+    for student in chosen:
+        shutil.copytree(root / "examples" / "submissions" / student, tmp_path / "class" / student)
+    grading.grade(tmp_path / "class", tmp_path / "results", jobs=2, notebooks=[make_submissions.NOTEBOOK],
+                  sandbox=True, progress=False, echo=None)
+    grades = read_grades(tmp_path / "results")
+    assert {key[0] for key in grades} == set(chosen)
+    for (student, notebook, exercise), (status, message) in sorted(grades.items()):
+        want_status, want_text = make_submissions.expected(student, notebook, exercise)
+        assert (status, want_text in message) == (want_status, True), (student, exercise, status, message)
