@@ -1,6 +1,6 @@
 """Course tooling: the single source in ``solutions/`` and the student notebooks made from it.
 
-Conventions (documented in the README, "How to add a unit"):
+Conventions (documented in CONTRIBUTING.md, "How to add a unit"):
 
 - Solution code sits in code cells between ``### BEGIN SOLUTION`` and ``### END SOLUTION``
   (the nbgrader markers). In the student version each block becomes
