@@ -93,7 +93,7 @@ TM_WRONG = {
     "bool mask": (lambda d, thresh=30: d > thresh, r"mask is 0/1"),
     "inverted": (lambda d, thresh=30: np.where(d > thresh, 0, 255).astype(np.uint8), r"inverted"),
     "thresh ignored": (tm_hard_coded, r"you used 30 whatever the thresh"),
-    "int64 result": (lambda d, thresh=30: np.where(d > thresh, 255, 0), r"dtype is int64"),
+    "int64 result": (lambda d, thresh=30: np.where(d > thresh, 255, 0), r"dtype is int64.*OpenCV.*8-bit mask"),
     "cv2.threshold": (lambda d, thresh=30: cv2.threshold(d, thresh, 255, cv2.THRESH_BINARY)[1],
                       r"calls cv2\.threshold"),
     "cv2.compare": (lambda d, thresh=30: cv2.compare(d, thresh, cv2.CMP_GT), r"calls cv2\.compare"),
@@ -195,6 +195,8 @@ def cm_correct(mask, open_size=0, close_size=0):
 def cm_erode_dilate(mask, open_size=0, close_size=0):
     """A different correct route: the four elementary steps, with getStructuringElement."""
     out = mask
+    if not open_size and not close_size:
+        return mask.copy()
     if open_size:
         square = cv2.getStructuringElement(cv2.MORPH_RECT, (open_size, open_size))
         out = cv2.dilate(cv2.erode(out, square), square)
@@ -335,6 +337,17 @@ def test_clean_mask_swapped_on_both_steps_is_named_when_the_single_steps_pass():
         checks.clean_mask(swapped_only_when_both)
 
 
+def test_clean_mask_rejects_returning_the_input_itself():
+    def same_object(mask, open_size=0, close_size=0):
+        return cm_correct(mask, open_size, close_size) if open_size or close_size else mask
+
+    with pytest.raises(AssertionError, match=r"(?s)both sizes 0.*returned the input mask itself.*mask\.copy\(\)"):
+        checks.clean_mask(same_object)
+    with pytest.raises(AssertionError, match=r"returned the input mask itself \(or a view of it\)"):
+        checks.clean_mask(lambda mask, open_size=0, close_size=0: cm_correct(mask, open_size, close_size)
+                          if open_size or close_size else mask[:, :])
+
+
 def test_clean_mask_passes_a_rect_structuring_element(capsys):
     checks.clean_mask(_cm_kernel(lambda k: cv2.getStructuringElement(cv2.MORPH_RECT, (k, k))))
     assert capsys.readouterr().out == "clean_mask: 7 cases passed\n"
@@ -386,7 +399,11 @@ TF_WRONG = {
     "mean of the differences": (_tf(lambda a, b, c, t: _mask((a.astype(float) + b) / 2, t)), r"sum or the mean"),
     "product of the masks": (_tf(lambda a, b, c, t: _mask(a, t) * _mask(b, t)), r"255 \* 255 = 1"),
     "0/1 logical_and": (_tf(lambda a, b, c, t: np.logical_and(a > t, b > t).astype(np.uint8)), r"holds 0 and 1"),
-    "bool mask": (_tf(lambda a, b, c, t: (a > t) & (b > t)), r"holds 0 and 1"),
+    "bool mask": (_tf(lambda a, b, c, t: (a > t) & (b > t)), r"your mask is bool .*and your mask holds 0 and 1"),
+    "int64 0/1 mask": (_tf(lambda a, b, c, t: ((a > t) & (b > t)).astype(np.int64)),
+                       r"dtype int64\n.*Hint: your mask is int64 \(a mask is uint8, as OpenCV needs\), and your mask holds 0"),
+    "int64 0/255 mask": (_tf(lambda a, b, c, t: np.minimum(_mask(a, t), _mask(b, t)).astype(np.int64)),
+                         r"dtype is int64.*OpenCV"),
 }
 
 
@@ -468,6 +485,10 @@ RA_WRONG = {
     "moving pixels updated": (_ra(where="moving"), r"you updated the moving pixels"),
     "compared after the update": (_ra(compare_with="new"), r"after its update"),
     "uint8 background": (_ra(cast=np.uint8), r"background is uint8"),
+    "rounded float background": (lambda *a, **k: (lambda m, b: (m, np.round(b)))(*_ra()(*a, **k)),
+                                 r"background holds whole numbers only: it was rounded"),
+    "a trip through uint8": (lambda *a, **k: (lambda m, b: (m, b.astype(np.uint8).astype(np.float64)))(*_ra()(*a, **k)),
+                             r"background holds whole numbers only"),
     "results swapped": (_ra(swap=True), r"wrong order: return \(mask, background\)"),
     "background modified in place": (ra_in_place, r"modified its argument 1, `background`"),
     "cv2.accumulateWeighted": (lambda b, g, alpha=0.05, thresh=10, selective=False:
@@ -539,6 +560,20 @@ def am_next_none(frames, thresh=30, min_area=100, blur=0, close_size=0):
     return out
 
 
+def am_listed(frames, thresh=30, min_area=100, blur=0, close_size=0):
+    """Right results, but the whole stream is held in memory first, then indexed."""
+    frames = list(frames)
+    grays = [cv2.cvtColor(f, cv2.COLOR_BGR2GRAY) for f in frames]
+    grays = [cv2.GaussianBlur(g, (blur, blur), 0) if blur else g for g in grays]
+    results = []
+    for k in range(1, len(frames)):
+        mask = clean_mask(threshold_mask(frame_difference(grays[k - 1], grays[k]), thresh),  # noqa: F821
+                          close_size=close_size)
+        boxes = motion_boxes(mask, min_area)  # noqa: F821
+        results.append((boxes, viz_draw_boxes(frames[k], boxes)))
+    return results
+
+
 def am_notes_drawing_on_frame2(frames, thresh=30, min_area=100, blur=0, close_size=0):
     frames = iter(frames)
     frame1, out = next(frames, None), []
@@ -578,11 +613,11 @@ def _am_edit(edit):
 
 
 def _am_pairs(frames, thresh, min_area, blur, close_size, *, first=False, disjoint=False, use_blur=True,
-              include_first=False):
+              include_first=False, blur_first=True):
     frames = list(frames)
     grays = [cv2.cvtColor(f, cv2.COLOR_BGR2GRAY) for f in frames]
     if blur and use_blur:
-        grays = [cv2.GaussianBlur(g, (blur, blur), 0) for g in grays]
+        grays = [cv2.GaussianBlur(g, (blur, blur), 0) if k or blur_first else g for k, g in enumerate(grays)]
     pairs = [(0 if first else k - 1, k) for k in range(1, len(grays), 2 if disjoint else 1)]
     out = [([], frames[0].copy())] if include_first and frames else []
     for a, b in pairs:
@@ -612,6 +647,9 @@ AM_WRONG = {
     "frames read two at a time": (_am_edit(lambda f, *o: _am_pairs(f, *o, disjoint=True)), r"two at a time"),
     "blur ignored": (_am_edit(lambda f, *o: _am_pairs(f, *o, use_blur=False)), r"blur argument was not applied"),
     "boxes not drawn": (_am_edit(_frames_undrawn), r"shows none of the"),
+    "the first frame not blurred": (_am_edit(lambda f, *o: _am_pairs(f, *o, blur_first=False)),
+                                    r"first frame was not blurred"),
+    "the whole stream in a list": (am_listed, r"read 5 frames before its difference number 1.*list\(frames\)"),
     "the reference": (lambda frames, *a, **k: __import__("motionlab").differencing.annotate_motion(frames, *a, **k),
                       r"calls motionlab\.differencing\.annotate_motion"),
 }
@@ -686,6 +724,18 @@ def _dc_wrong(iou=_iou, keep=lambda v, t: v >= t, one_to_one=True, finish=lambda
     return detection_counts
 
 
+def _dc_in_turn(best):
+    """Each detection in list order takes a free true box: the first over the threshold, or its best."""
+    def detection_counts(detected, true_boxes, iou_threshold=0.5):
+        used = set()
+        for d in detected:
+            free = [j for j, t in enumerate(true_boxes) if j not in used and _iou(d, t) >= iou_threshold]
+            if free:
+                used.add(max(free, key=lambda j: _iou(d, true_boxes[j])) if best else free[0])
+        return len(used), len(detected) - len(used), len(true_boxes) - len(used)
+    return detection_counts
+
+
 def _iou_unclipped(a, b):
     w = min(a[0] + a[2], b[0] + b[2]) - max(a[0], b[0])
     h = min(a[1] + a[3], b[1] + b[3]) - max(a[1], b[1])
@@ -711,6 +761,9 @@ DC_WRONG = {
     "union without the intersection": (_dc_wrong(iou=_iou_no_minus), r"counts the intersection twice"),
     "inclusive corners": (_dc_wrong(iou=_iou_inclusive), r"one pixel too short"),
     "> in place of >=": (_dc_wrong(keep=lambda v, t: v > t), r"exactly iou_threshold was not counted"),
+    "first free true box": (_dc_in_turn(best=False), r"(?s)detection 0 overlaps true box 0 a little.*took the "
+                                                     r"first free true box.*ranks all"),
+    "best free true box in turn": (_dc_in_turn(best=True), r"(?s)better still.*took its best free true box"),
     "fp and fn swapped": (_dc_wrong(finish=lambda tp, fp, fn: (tp, fn, fp)), r"fp and fn are swapped"),
     "rates": (_dc_wrong(finish=lambda tp, fp, fn: (tp / max(tp + fp, 1), tp / max(tp + fn, 1), 0)),
               r"return the counts"),
@@ -720,10 +773,10 @@ DC_WRONG = {
 
 
 def test_detection_counts_passes_greedy_and_optimal_matching(capsys):
-    assert checks.detection_counts(dc_greedy) == 10
-    assert capsys.readouterr().out == "detection_counts: 10 cases passed\n"
+    assert checks.detection_counts(dc_greedy) == 12
+    assert capsys.readouterr().out == "detection_counts: 12 cases passed\n"
     checks.detection_counts(dc_hungarian)
-    assert capsys.readouterr().out == "detection_counts: 10 cases passed\n"
+    assert capsys.readouterr().out == "detection_counts: 12 cases passed\n"
 
 
 @pytest.mark.parametrize("name", DC_WRONG)

@@ -171,7 +171,9 @@ def _hint_tm_ignored_thresh(actual, expected, case):
 
 def _hint_tm_dtype(actual, expected, case):
     if isinstance(actual, np.ndarray) and actual.dtype != np.uint8 and _values_equal(actual, expected):
-        return f"the values are right but the dtype is {actual.dtype}; return uint8 (.astype(np.uint8))."
+        return (f"the values are right but the dtype is {actual.dtype}; return uint8 (.astype(np.uint8)). "
+                f"The later cells pass the mask to OpenCV (cv2.findContours, cv2.morphologyEx), which "
+                f"needs an 8-bit mask and fails with an obscure error on {actual.dtype}.")
     return None
 
 
@@ -539,6 +541,25 @@ def _hint_cm_zero_one(actual, expected, case):
     return None
 
 
+def _new_array(student):
+    """``student`` made to fail when it returns its input mask itself (or a view of it)."""
+
+    @functools.wraps(student)
+    def call(mask, *args, **kwargs):
+        __tracebackhide__ = True  # noqa: F841
+        before = np.array(mask, copy=True)
+        cleaned = student(mask, *args, **kwargs)
+        # A mask changed in place is reported as such by run_check.
+        if isinstance(cleaned, np.ndarray) and np.shares_memory(cleaned, mask) and np.array_equal(mask, before):
+            raise ValueError(
+                "your clean_mask returned the input mask itself (or a view of it), not a new array: whoever "
+                "then changes the cleaned mask changes the caller's mask too. When no step runs, return a "
+                "copy (mask.copy()).")
+        return cleaned
+
+    return call
+
+
 def clean_mask(student):
     """Check ``clean_mask(mask, open_size=0, close_size=0)``: an opening, then a closing (OpenCV's)."""
     rng = np.random.default_rng(4)
@@ -559,7 +580,8 @@ def clean_mask(student):
         Case("open_size=0, close_size=5 (skip the opening)", (specks,), {"open_size": 0, "close_size": 5}),
         Case("both sizes 0: the mask unchanged", (noisy,)),
     ]
-    return run_check("clean_mask", student, _reference("clean_mask"), cases, compare=compare_arrays(),
+    watched = _new_array(student) if callable(student) else student
+    return run_check("clean_mask", watched, _reference("clean_mask"), cases, compare=compare_arrays(),
                      hints=[_hint_cm_zero_one, _hint_tm_dtype, _hint_cm_zero_size, _hint_cm_swapped, _hint_cm_order,
                             _hint_cm_kernel, _hint_cm_half,
                             _hint_cm_scipy_border],
@@ -622,7 +644,8 @@ def _hint_3f_zero_one(actual, expected, case):
     (m01, m12, _), _, _ = _two_masks(case)
     both = (m01 > 0) & (m12 > 0)
     if isinstance(actual, np.ndarray) and np.any(both) and _values_equal(actual, both):
-        return ("your mask holds 0 and 1 (or False and True); a mask holds 255 for motion. Multiplying two "
+        dtype = "" if actual.dtype == np.uint8 else f"your mask is {actual.dtype} (a mask is uint8, as OpenCV needs), and "
+        return (f"{dtype}your mask holds 0 and 1 (or False and True); a mask holds 255 for motion. Multiplying two "
                 "0/255 masks on uint8 gives 255 * 255 = 1 (it wraps around), and np.logical_and gives "
                 "True/False: combine the masks with np.minimum or &, or turn True into 255.")
     return None
@@ -742,6 +765,18 @@ def _hint_ra_integer(actual, expected, case):
     return None
 
 
+def _hint_ra_rounded(actual, expected, case):
+    pair = _ra_pair(actual)
+    if pair is None or pair[1].shape != expected[1].shape or pair[1].dtype.kind != "f":
+        return None
+    got, want = pair[1], expected[1]
+    if np.array_equal(got, np.round(got)) and not np.array_equal(want, np.round(want)) and np.all(np.abs(got - want) <= 1):
+        return ("your background holds whole numbers only: it was rounded (np.round, or a trip through uint8 or "
+                "int). A running average moves by alpha (I - B), a fraction of a gray level per frame, which "
+                "rounding loses; keep the background in float64 throughout.")
+    return None
+
+
 def _compare_ra(actual, expected, case):
     pair = _ra_pair(actual)
     if pair is None:
@@ -778,7 +813,7 @@ def running_average_step(student):
     ]
     return run_check("running_average_step", student, _reference("running_average_step"), cases,
                      compare=_compare_ra,
-                     hints=[_hint_ra_order, _hint_ra_integer, _hint_ra_weights, _hint_ra_selective,
+                     hints=[_hint_ra_order, _hint_ra_integer, _hint_ra_rounded, _hint_ra_weights, _hint_ra_selective,
                             _hint_ra_updated_first],
                      forbidden=["cv2.accumulateWeighted", f"{_REFERENCE}.running_average_step",
                                 f"{_REFERENCE}.RunningAverage"],
@@ -794,9 +829,12 @@ class _Stream:
     read-only, so that drawing into it fails at once instead of changing the caller's video.
     """
 
+    reading = None  # the stream last read from: the paced frame_difference looks at it
+
     def __init__(self, frames):
         self._frames = [np.array(f) for f in frames]
         self._next = 0
+        self._differences = 0
 
     def __iter__(self):
         return self
@@ -807,10 +845,28 @@ class _Stream:
         frame = self._frames[self._next].view()
         frame.flags.writeable = False
         self._next += 1
+        _Stream.reading = self
         return frame
 
     def __repr__(self):
         return f"a stream of {len(self._frames)} frames"
+
+
+def _paced_frame_difference(frame1, frame2):
+    """The reference ``frame_difference``, failing when the stream was read ahead of the loop.
+
+    The n-th difference of a streaming loop comes after reading n + 1 frames; more means the
+    whole stream was held in memory first (``list(frames)``), which a long video does not allow.
+    """
+    stream = _Stream.reading
+    if stream is not None:
+        stream._differences += 1
+        if stream._next > stream._differences + 1:
+            raise MemoryError(
+                f"your loop read {stream._next} frames before its difference number {stream._differences}: it "
+                f"holds the stream in memory (list(frames)?), and a long video does not fit there. Process each "
+                f"frame as it is read, keeping only the previous gray frame.")
+    return _reference("frame_difference")(frame1, frame2)
 
 
 def _stream_frames(case):
@@ -824,7 +880,7 @@ def _am_parameters(case):
     return {key: values[key] for key in names[1:] if key in values}
 
 
-def _am_boxes(frames, *, pairs="consecutive", blur_used=True, **options):
+def _am_boxes(frames, *, pairs="consecutive", blur_used=True, blur_first=True, **options):
     """Boxes per frame of a typical wrong loop, with the references doing each step."""
     import cv2
 
@@ -833,7 +889,7 @@ def _am_boxes(frames, *, pairs="consecutive", blur_used=True, **options):
     blur, close_size = options.get("blur", 0), options.get("close_size", 0)
     grays = [cv2.cvtColor(f, cv2.COLOR_BGR2GRAY) for f in frames]
     if blur and blur_used:
-        grays = [cv2.GaussianBlur(g, (blur, blur), 0) for g in grays]
+        grays = [cv2.GaussianBlur(g, (blur, blur), 0) if k or blur_first else g for k, g in enumerate(grays)]
     if pairs == "consecutive":
         index_pairs = [(k - 1, k) for k in range(1, len(grays))]
     elif pairs == "first":
@@ -936,6 +992,10 @@ def _hint_am_blur(actual, expected, case):
         return None
     if boxes == _am_boxes(_stream_frames(case), blur_used=False, **options):
         return "the blur argument was not applied: blur each gray frame (Gaussian, blur x blur) before differencing."
+    if boxes == _am_boxes(_stream_frames(case), blur_first=False, **options):
+        return ("the first frame was not blurred: it becomes the previous frame of the first difference, so it "
+                "needs the same gray and blur as every other frame. Blur right after the gray conversion, "
+                "before you test whether there is a previous frame.")
     return None
 
 
@@ -956,7 +1016,7 @@ def _stream_errors(student):
             if "subscriptable" in str(error) or "len()" in str(error):
                 raise TypeError(
                     f"{error}. frames is a stream, as a video is: it can be read once, in order, with a for "
-                    f"loop; it has no len() and no indexing. Keep the previous frame in a variable.") from None
+                    f"loop; it has no len() and no indexing. Keep only the previous frame, in a variable.") from None
             raise
         except Exception as error:  # noqa: BLE001 - cv2.error is not a ValueError
             if "read-only" in str(error) or "readonly" in str(error):
@@ -997,8 +1057,9 @@ def annotate_motion(student):
     ]
     watched = student
     if callable(student):
-        watched = _stream_errors(_with_stand_ins(student, _stand_ins("frame_difference", "threshold_mask",
-                                                                     "clean_mask", "motion_boxes")))
+        stand_ins = {**_stand_ins("threshold_mask", "clean_mask", "motion_boxes"),
+                     "frame_difference": _paced_frame_difference}
+        watched = _stream_errors(_with_stand_ins(student, stand_ins))
     return run_check("annotate_motion", watched, _reference("annotate_motion"), cases, compare=_compare_am,
                      hints=[_hint_am_count, _hint_am_first, _hint_am_blur],
                      forbidden=[f"{_REFERENCE}.annotate_motion", f"{_REFERENCE}.detect_motion",
@@ -1017,9 +1078,22 @@ def _dc_iou(a, b, *, inclusive=False, clip=True, subtract=True):
     return inter / union if union > 0 else 0.0
 
 
-def _dc_variant(case, *, rule=">=", one_to_one=True, **iou_options):
+def _dc_in_turn(detected, truth, keep, *, best):
+    """(tp, fp, fn) of a matcher that lets each detection, in list order, take one free true box:
+    the first one over the threshold, or (``best``) the one it overlaps most."""
+    used = set()
+    for d in detected:
+        free = [(_dc_iou(d, t), -j, j) for j, t in enumerate(truth) if j not in used and keep(_dc_iou(d, t))]
+        if free:
+            used.add((max(free) if best else min(free, key=lambda item: item[2]))[2])
+    return len(used), len(detected) - len(used), len(truth) - len(used)
+
+
+def _dc_variant(case, *, rule=">=", one_to_one=True, in_turn=None, **iou_options):
     detected, truth = case.args[0], case.args[1]
     threshold = case.kwargs.get("iou_threshold", case.args[2] if len(case.args) > 2 else 0.5)
+    if in_turn:
+        return _dc_in_turn(detected, truth, lambda v: v >= threshold, best=in_turn == "best")
     pairs = sorted(((_dc_iou(d, t, **iou_options), i, j) for i, d in enumerate(detected) for j, t in enumerate(truth)),
                    reverse=True)
     keep = (lambda v: v >= threshold) if rule == ">=" else (lambda v: v > threshold)
@@ -1072,6 +1146,13 @@ _DC_HINTS = [
     _dc_hint({"inclusive": True}, "your overlap is one pixel too short: a box (x, y, w, h) covers the columns "
              "x .. x + w - 1, so the overlap of [x1, x1 + w1) and [x2, x2 + w2) is min(x1 + w1, x2 + w2) - "
              "max(x1, x2), without a -1."),
+    # best before first: a first-come matcher fails earlier, at a case where the other one passes.
+    _dc_hint({"in_turn": "best"}, "each detection in turn took its best free true box: an early detection then "
+             "takes a box that a later one matches even better, and its own second choice is left unused. "
+             "Greedy matching ranks all (detection, true box) pairs by IoU first and takes them from the highest."),
+    _dc_hint({"in_turn": "first"}, "each detection took the first free true box over the threshold: an early "
+             "detection then takes a box that a later one matches better, and the later one is left without. "
+             "Greedy matching ranks all (detection, true box) pairs by IoU first and takes them from the highest."),
     _dc_hint({"subtract": False}, "your union is |A| + |B|, which counts the intersection twice: "
              "|A u B| = |A| + |B| - |A n B|."),
 ]
@@ -1095,6 +1176,7 @@ def _hint_dc_rates(actual, expected, case):
 def detection_counts(student):
     """Check ``detection_counts(detected, true_boxes, iou_threshold=0.5) -> (tp, fp, fn)``."""
     truth = [(10, 10, 20, 20), (50, 10, 10, 30), (80, 60, 12, 12)]
+    overlapping = [(0, 0, 20, 10), (14, 0, 20, 10)]  # two true boxes that share 6 columns
     cases = [
         Case("one exact detection of one true box", ([(10, 10, 20, 20)], [(10, 10, 20, 20)])),
         Case("a detection one pixel wider than the true box: IoU 400/420", ([(10, 10, 21, 20)], truth)),
@@ -1109,6 +1191,10 @@ def detection_counts(student):
         Case("boxes that touch (no shared pixel), iou_threshold=0.01", ([(30, 10, 20, 20)], truth), {"iou_threshold": 0.01}),
         Case("a mixed frame, iou_threshold=0.3 by position",
              ([(50, 12, 10, 26), (79, 61, 12, 12), (10, 30, 20, 20), (200, 5, 8, 8)], truth, 0.3)),
+        Case("detection 0 overlaps true box 0 a little and true box 1 well, detection 1 only true box 0, "
+             "iou_threshold=0.3", ([(10, 0, 20, 10), (2, 0, 20, 10)], overlapping), {"iou_threshold": 0.3}),
+        Case("detection 0 overlaps true box 0 best, detection 1 overlaps it better still, iou_threshold=0.3",
+             ([(6, 0, 20, 10), (1, 0, 20, 10)], overlapping), {"iou_threshold": 0.3}),
     ]
     return run_check("detection_counts", student, _reference("detection_counts"), cases, compare=_compare_dc,
                      hints=[_hint_dc_rates, _hint_dc_swapped, *_DC_HINTS],
