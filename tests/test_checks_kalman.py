@@ -453,11 +453,31 @@ def _swapped_weights(x, P, z, H, R):
     return x + (1 - K[:, 0]) * (z - H @ x)[0], (np.eye(len(x)) - K @ H) @ P
 
 
+def _r_over_s_gain(x, P, z, H, R):
+    """The 1-D gain written upside down, r / (P + r), one number for every entry of the state."""
+    S = H @ P @ H.T + R
+    K = R[0, 0] / S[0, 0]
+    return x + K * (z - H @ x)[0], P - K * np.outer(P @ H.T, H @ P) / S[0, 0]
+
+
+def _r_over_p_plus_r_per_entry(x, P, z, H, R):
+    K = R[0, 0] / ((P @ H.T)[:, 0] + R[0, 0])
+    return x + K * (z - H @ x)[0], (np.eye(len(x)) - np.outer(K, H[0])) @ P
+
+
+def _gain_over_r(x, P, z, H, R):
+    K = P @ H.T @ np.linalg.inv(R)
+    return x + K @ (z - H @ x), (np.eye(len(x)) - K @ H) @ P
+
+
 @pytest.mark.parametrize("mistake, hint", [
     (_joseph_without_krk, r"Joseph form without its second term[\s\S]*K R Kᵀ"),
     (_upside_down_gain, r"your gain is inverted"),
     (_swapped_weights, r"your gain is inverted"),
-], ids=["Joseph without K R K^T", "S / (P H^T)", "1 - K"])
+    (_r_over_s_gain, r"your gain is inverted"),
+    (_r_over_p_plus_r_per_entry, r"your gain is inverted"),
+    (_gain_over_r, r"divides by R alone \(P Hᵀ R⁻¹\)[\s\S]*S = H P Hᵀ \+ R"),
+], ids=["Joseph without K R K^T", "S / (P H^T)", "1 - K", "r / (P + r)", "r / (P + r) per entry", "P H^T R^-1"])
 def test_issue_14_update_slips_are_named_in_both_exercises(mistake, hint):
     with pytest.raises(AssertionError, match=hint):
         checks.update_state(_as_notes_update(_update_with(mistake)))
@@ -620,6 +640,11 @@ WRONG_MODELS = [
      r"not to its square root"),
     ("variance squared", _cv_with(block=lambda dt, v: v**2 * np.array([[dt**4 / 4, dt**3 / 2], [dt**3 / 2, dt**2]])),
      r"do not square it again"),
+    ("dt powers one too low", _cv_with(block=lambda dt, v: v * np.array([[dt**3 / 4, dt**2 / 2], [dt**2 / 2, dt]])),
+     r"powers of dt in your Q are off: the position-position entry goes as dt\^3, not dt\^4; the position-velocity "
+     r"entry goes as dt\^2, not dt\^3; the velocity-velocity entry goes as dt\^1, not dt\^2"),
+    ("position variance as dt^2", _cv_with(block=lambda dt, v: v * np.array([[dt**2 / 4, dt**3 / 2], [dt**3 / 2, dt**2]])),
+     r"powers of dt in your Q are off: the position-position entry goes as dt\^2, not dt\^4\."),
     ("F transposed", _cv_with(F=lambda dt: np.array([[1.0, 0.0], [dt, 1.0]])), r"your F is transposed"),
     ("F ignores dt", _cv_with(F=lambda dt: np.array([[1.0, 1.0], [0.0, 1.0]])), r"F ignores dt"),
 ]
@@ -661,7 +686,7 @@ def test_correct_nis_consistency_passes(implementation, capsys):
     assert capsys.readouterr().out == "nis_consistency: 4 cases passed\n"
 
 
-def _nis_with(nis="inverse", skip_nan=True, mean_over="measured", interval="mean", quantiles="two-sided"):
+def _nis_with(nis="inverse", skip_nan=True, mean_over="measured", interval="mean", quantiles="two-sided", dof="N m"):
     def nis_consistency(innovations, S, confidence=0.95):
         from scipy import stats
 
@@ -669,6 +694,8 @@ def _nis_with(nis="inverse", skip_nan=True, mean_over="measured", interval="mean
         keep = ~np.isnan(innovations).any(axis=1) if skip_nan else np.ones(T, bool)
         y, s = innovations[keep], S[keep]
         inner = s if nis == "times" else np.linalg.inv(s)
+        if nis == "diagonal":
+            inner = np.array([np.diag(1 / np.diag(one)) for one in s])
         values = np.einsum("ti,tij,tj->t", y, inner, y)
         if nis == "per-dimension":
             values = values / m
@@ -682,7 +709,7 @@ def _nis_with(nis="inverse", skip_nan=True, mean_over="measured", interval="mean
         elif interval == "sum":
             low, high = stats.chi2.ppf(q, n * m)
         else:
-            low, high = stats.chi2.ppf(q, n * m) / n
+            low, high = stats.chi2.ppf(q, n * m if dof == "N m" else n) / n
         return mean, low, high
     return nis_consistency
 
@@ -696,6 +723,8 @@ WRONG_NIS = [
     ("interval of the sum", _nis_with(interval="sum"), r"divide the χ² quantiles by N"),
     ("interval over all steps", _nis_with(interval="all steps"), r"interval counts all 20 steps"),
     ("one-sided quantiles", _nis_with(quantiles="one-sided"), r"interval is one-sided"),
+    ("N degrees of freedom", _nis_with(dof="N"), r"your χ² has N = 27 degrees of freedom[\s\S]*N m = 54"),
+    ("diagonal of S only", _nis_with(nis="diagonal"), r"uses only the diagonal of S"),
 ]
 
 
@@ -731,11 +760,19 @@ def good_mahalanobis_gate_vectorized(candidates, x_pred, P_pred, H, R, probabili
 
 @pytest.mark.parametrize("implementation", [good_mahalanobis_gate, good_mahalanobis_gate_vectorized])
 def test_correct_mahalanobis_gate_passes(implementation, capsys):
-    assert checks.mahalanobis_gate(implementation) == 8
-    assert capsys.readouterr().out == "mahalanobis_gate: 8 cases passed\n"
+    assert checks.mahalanobis_gate(implementation) == 10
+    assert capsys.readouterr().out == "mahalanobis_gate: 10 cases passed\n"
 
 
-def _gate_with(distance="mahalanobis", with_r=True, dof=None, squared=True, nearest=True):
+def test_the_boundary_case_is_exactly_on_the_boundary():
+    """The case 'exactly on the boundary' relies on this quantile being 4.0 to the last bit."""
+    from scipy import stats
+
+    assert stats.chi2.ppf(1 - np.exp(-2.0), 2) == 4.0
+
+
+def _gate_with(distance="mahalanobis", with_r=True, dof=None, squared=True, nearest=True, choose="mahalanobis",
+               radius=None, strict=False):
     def mahalanobis_gate(candidates, x_pred, P_pred, H, R, probability=0.99):
         from scipy import stats
 
@@ -745,7 +782,13 @@ def _gate_with(distance="mahalanobis", with_r=True, dof=None, squared=True, near
         S = H @ P_pred @ H.T + (R if with_r else 0)
         d2 = np.sum(y * np.linalg.solve(S, y.T).T, axis=1) if distance == "mahalanobis" else np.sum(y**2, axis=1)
         d = d2 if squared else np.sqrt(d2)
-        inside = np.flatnonzero(d <= stats.chi2.ppf(probability, dof or H.shape[0]))
+        pixels = np.hypot(*y.T)
+        if choose == "euclidean":
+            best = int(np.argmin(pixels))
+            inside = d[best] <= stats.chi2.ppf(probability, 2) if radius is None else pixels[best] <= radius
+            return best if inside else None
+        threshold = stats.chi2.ppf(probability, dof or H.shape[0])
+        inside = np.flatnonzero(pixels <= radius if radius else (d < threshold if strict else d <= threshold))
         if inside.size == 0:
             return None
         return int(inside[np.argmin(d[inside])]) if nearest else int(inside[0])
@@ -758,6 +801,12 @@ WRONG_GATES = [
     ("one degree of freedom", _gate_with(dof=1), r"1 degree of freedom[\s\S]*m = 2"),
     ("d instead of d^2", _gate_with(squared=False), r"compared d, not d²"),
     ("first inside, not nearest", _gate_with(nearest=False), r"took the first candidate inside the gate"),
+    ("nearest in pixels, then gated", _gate_with(choose="euclidean"), r"your choice or your gate measures in pixels"),
+    ("nearest in pixels, a 20 px radius", _gate_with(choose="euclidean", radius=20.0),
+     r"your choice or your gate measures in pixels"),
+    ("a 10 px radius around the prediction", _gate_with(radius=10.0), r"your choice or your gate measures in pixels"),
+    ("n = 4 degrees of freedom", _gate_with(dof=4), r"n = 4 degrees of freedom, the size of the state[\s\S]*m = 2"),
+    ("strictly inside", _gate_with(strict=True), r"rejects a candidate exactly on its boundary: inside means d² <="),
 ]
 
 
@@ -786,6 +835,20 @@ def test_every_check_runs_in_under_two_seconds():
         start = time.perf_counter()
         check(implementation)
         assert time.perf_counter() - start < 2.0, check.__name__
+
+
+def test_a_refused_candidate_inside_the_gate_is_named_with_its_distance():
+    # y = (1, 1), S = diag(40 + 4, 2 + 4): d² = 1/44 + 1/6 = 0.19
+    with pytest.raises(AssertionError, match=r"candidate 0 is at d² = 0.19, within the quantile 9.21 \(inside means <=\)"):
+        checks.mahalanobis_gate(lambda candidates, x_pred, P_pred, H, R, probability=0.99: None)
+
+
+def test_no_gate_hint_names_the_first_inside_when_the_pixel_nearest_explains_it():
+    """Issue: a pixel-nearest choice used to be told "you took the first candidate inside the gate"."""
+    for implementation in (_gate_with(choose="euclidean"), _gate_with(choose="euclidean", radius=20.0)):
+        with pytest.raises(AssertionError) as failure:
+            checks.mahalanobis_gate(implementation)
+        assert "first candidate" not in str(failure.value)
 
 
 # --------------------------------------------------------------------------- gated_tracker
@@ -820,7 +883,7 @@ def test_correct_gated_tracker_passes(implementation, capsys):
     assert capsys.readouterr().out == "gated_tracker: 2 cases passed\n"
 
 
-def _tracker_with(skip_empty=False, gate=True, store="estimate"):
+def _tracker_with(skip_empty=False, gate=True, store="estimate", hold_empty=False):
     def gated_tracker(candidates, F, H, Q, R, x0, P0):
         from scipy import stats
 
@@ -829,6 +892,9 @@ def _tracker_with(skip_empty=False, gate=True, store="estimate"):
         for frame in candidates:
             empty = frame is None or len(frame) == 0
             if empty and skip_empty:
+                continue
+            if empty and hold_empty:
+                xs.append(x)
                 continue
             x_pred, P_pred = kf_predict(x, P, F, Q)  # noqa: F821
             x, P = x_pred, P_pred
@@ -845,6 +911,7 @@ def _tracker_with(skip_empty=False, gate=True, store="estimate"):
 
 WRONG_TRACKERS = [
     ("empty frames skipped", _tracker_with(skip_empty=True), r"returned 6 rows for 8 frames"),
+    ("no prediction on empty frames", _tracker_with(hold_empty=True), r"kept the previous estimate[\s\S]*predict first"),
     ("gate ignored", _tracker_with(gate=False), r"updates with a candidate the gate rejects"),
     ("prediction stored", _tracker_with(store="prediction"), r"stored each frame's prediction"),
 ]
@@ -885,23 +952,35 @@ def test_correct_rts_smoother_passes(implementation, capsys):
     assert capsys.readouterr().out == "rts_smoother: 3 cases passed\n"
 
 
-def _rts_with(recursive=True, with_q=True, flip=False):
+def _rts_with(recursive=True, with_q=True, flip=False, g_transposed=True):
     def rts_smoother(xs, Ps, F, Q):
         x_s, P_s = xs.copy(), Ps.copy()
         for k in range(len(xs) - 2, -1, -1):
             P_pred = F @ Ps[k] @ F.T + (Q if with_q else 0)
             G = Ps[k] @ F.T @ np.linalg.inv(P_pred)
             x_s[k] = xs[k] + G @ ((x_s if recursive else xs)[k + 1] - F @ xs[k])
-            P_s[k] = Ps[k] + G @ ((P_pred - P_s[k + 1]) if flip else (P_s[k + 1] - P_pred)) @ G.T
+            P_s[k] = Ps[k] + G @ ((P_pred - P_s[k + 1]) if flip else (P_s[k + 1] - P_pred)) @ (G.T if g_transposed else G)
         return x_s, P_s
     return rts_smoother
+
+
+def _rts_forwards(xs, Ps, F, Q):
+    x_s, P_s = xs.copy(), Ps.copy()
+    for k in range(len(xs) - 1):
+        P_pred = F @ Ps[k] @ F.T + Q
+        G = Ps[k] @ F.T @ np.linalg.inv(P_pred)
+        x_s[k] = xs[k] + G @ (x_s[k + 1] - F @ xs[k])
+        P_s[k] = Ps[k] + G @ (P_s[k + 1] - P_pred) @ G.T
+    return x_s, P_s
 
 
 @pytest.mark.parametrize("implementation, hint", [
     (_rts_with(recursive=False), r"uses the \*filtered\* estimate of step k\+1"),
     (_rts_with(with_q=False), r"predicted covariance lacks Q"),
     (_rts_with(flip=True), r"covariance correction has the wrong sign"),
-], ids=["not recursive", "no Q", "covariance sign"])
+    (_rts_forwards, r"a loop that runs forwards[\s\S]*Loop backwards"),
+    (_rts_with(g_transposed=False), r"multiplies by G on the right, not by Gᵀ"),
+], ids=["not recursive", "no Q", "covariance sign", "forward loop", "G not transposed"])
 def test_wrong_rts_smoother_is_rejected_with_its_hint(implementation, hint):
     with pytest.raises(AssertionError, match=hint):
         checks.rts_smoother(implementation)

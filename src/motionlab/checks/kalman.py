@@ -370,9 +370,13 @@ def _hint_inverted_gain(actual, expected, case):
     y = z - H @ x
     candidates = []
     if H.shape[0] == 1:
+        r, s = R[0, 0], S[0, 0]
         with np.errstate(divide="ignore", invalid="ignore"):
-            candidates.append(x + (S[0, 0] / (P @ H.T)[:, 0]) * y[0])  # S / (P Hᵀ): the ratio upside down
+            candidates.append(x + (s / (P @ H.T)[:, 0]) * y[0])  # S / (P Hᵀ): the ratio upside down
+            candidates.append(x + (r / ((P @ H.T)[:, 0] + r)) * y[0])  # r / (P + r), entry by entry
         candidates.append(x + (1 - K[:, 0]) * y[0])  # weights swapped: 1 - K
+        candidates.append(x + (r / s) * y[0])  # r / (P + r), one gain for every entry
+        candidates.append(x + H[0] * (r / s) * y[0])  # r / (P + r) on the measured entry only (Hᵀ R S⁻¹)
     if H.shape[0] == H.shape[1]:
         candidates.append(x + np.linalg.solve(P, S) @ y)  # S P⁻¹
     if any(np.all(np.isfinite(c)) and _close(pair[0], c) for c in candidates) and not _close(pair[0], expected[0]):
@@ -408,8 +412,25 @@ def _hint_inverse_elementwise(actual, expected, case):
     return None
 
 
+def _hint_gain_over_r(actual, expected, case):
+    pair = _pair(actual)
+    if pair is None:
+        return None
+    x, P, z, H, R = _update_args(case)
+    try:
+        K = P @ H.T @ np.linalg.inv(R)
+    except np.linalg.LinAlgError:
+        return None
+    if _close(pair[0], x + K @ (z - H @ x)) and not _close(pair[0], expected[0]):
+        return ("your gain divides by R alone (P Hᵀ R⁻¹). It divides by the innovation's covariance, "
+                "S = H P Hᵀ + R: the spread of z - H x is the prediction's and the sensor's together, "
+                "which keeps the gain below 1.")
+    return None
+
+
 _UPDATE_HINTS = [_hint_column_state, _hint_broadcast_state, _hint_listing_rows, _hint_r_dropped,
-                 _hint_velocity_residual, _hint_residual_sign, _hint_inverted_gain, _hint_covariance_not_updated,
+                 _hint_velocity_residual, _hint_residual_sign, _hint_inverted_gain, _hint_gain_over_r,
+                 _hint_covariance_not_updated,
                  _hint_joseph_without_krk, _hint_plus_khp, _hint_inverse_elementwise, _hint_update_elementwise]
 
 
@@ -612,6 +633,28 @@ def _hint_cv_q(actual, expected, case):
     return None
 
 
+def _hint_cv_dt_powers(actual, expected, case):
+    pair = _pair(actual)
+    dt, var = case.args
+    if pair is None or pair[1].shape != (4, 4) or dt == 1 or _close(pair[1], expected[1]):
+        return None
+    Q, wrong = pair[1], []
+    for (i, j), name, power in (((0, 0), "position-position", 4), ((0, 2), "position-velocity", 3),
+                                ((2, 2), "velocity-velocity", 2)):
+        ratio = Q[i, j] / expected[1][i, j]
+        if not ratio > 0:
+            return None
+        shift = np.log(ratio) / np.log(dt)
+        if abs(shift - round(shift)) > 1e-6:
+            return None
+        if round(shift):
+            wrong.append(f"the {name} entry goes as dt^{power + round(shift)}, not dt^{power}")
+    if wrong:
+        return (f"the powers of dt in your Q are off: {'; '.join(wrong)}. The acceleration moves the position "
+                f"by a dt²/2 and the velocity by a dt, so Q = σ² (dt⁴/4, dt³/2; dt³/2, dt²) for each axis.")
+    return None
+
+
 def _hint_cv_f(actual, expected, case):
     pair = _pair(actual)
     if pair is None or pair[0].shape != (4, 4) or _close(pair[0], expected[0]):
@@ -634,7 +677,7 @@ def constant_velocity_2d(student):
     ]
     return run_check("constant_velocity_2d", student, _reference_constant_velocity_2d, cases,
                      compare=compare_tuple_of_arrays(["F", "Q"], atol=1e-12),
-                     hints=[_hint_cv_order, _hint_cv_f, _hint_cv_q],
+                     hints=[_hint_cv_order, _hint_cv_f, _hint_cv_q, _hint_cv_dt_powers],
                      forbidden=["motionlab.kalman", "filterpy.common"])
 
 
@@ -666,6 +709,8 @@ def _nis_values(y, S, rule="inverse"):
     y, S = y[keep], S[keep]
     if rule == "inverse":
         return np.einsum("ti,ti->t", y, np.linalg.solve(S, y[..., None])[..., 0])
+    if rule == "diagonal":
+        return np.sum(y**2 / np.diagonal(S, axis1=1, axis2=2), axis=1)
     return np.einsum("ti,tij,tj->t", y, S, y)
 
 
@@ -694,6 +739,10 @@ def _hint_nis(actual, expected, case):
     if not near(mean, e_mean):
         if near(mean, _nis_values(y, S, "times").mean()):
             return "you multiplied by S: the NIS divides by it, yᵀ S⁻¹ y (np.linalg.solve(S, y), or the inverse)."
+        if m > 1 and near(mean, _nis_values(y, S, "diagonal").mean()):
+            return ("your NIS uses only the diagonal of S (each value divided by its own variance). The "
+                    "measured values are correlated: NIS = yᵀ S⁻¹ y needs the inverse of the whole matrix "
+                    "(np.linalg.solve(S, y)).")
         if near(mean, e_mean / m):
             return f"you divided the NIS by m = {m}. NIS = yᵀ S⁻¹ y has mean m; the χ² interval expects it undivided."
         if near(mean, e_mean * N / T):
@@ -702,6 +751,9 @@ def _hint_nis(actual, expected, case):
     if near(low, stats.chi2.ppf(tail, m)) and near(high, stats.chi2.ppf(1 - tail, m)):
         return (f"your interval is that of a single NIS (χ² with m = {m} degrees of freedom). The mean of N "
                 f"independent values is much tighter: N times the mean is χ² with N m degrees of freedom.")
+    if m > 1 and near(low, stats.chi2.ppf(tail, N) / N) and near(high, stats.chi2.ppf(1 - tail, N) / N):
+        return (f"your χ² has N = {N} degrees of freedom. Each NIS has m = {m} (one per measured value), so "
+                f"the sum of the N values has N m = {N * m}.")
     if near(low, stats.chi2.ppf(tail, N * m)) and near(high, stats.chi2.ppf(1 - tail, N * m)):
         return "your interval bounds the sum of the N values: divide the χ² quantiles by N to bound their mean."
     if near(low, stats.chi2.ppf(tail, T * m) / T) and near(high, stats.chi2.ppf(1 - tail, T * m) / T):
@@ -754,7 +806,8 @@ def _compare_index(actual, expected, case):
     return None
 
 
-def _gate_variant(case, *, distance="mahalanobis", with_r=True, dof=None, squared=True, nearest=True):
+def _gate_variant(case, *, distance="mahalanobis", with_r=True, dof=None, squared=True, nearest=True,
+                  choose="mahalanobis", strict=False):
     from scipy import stats
 
     candidates, x, P, H, R = (np.asarray(a, float) for a in case.args[:5])
@@ -767,7 +820,10 @@ def _gate_variant(case, *, distance="mahalanobis", with_r=True, dof=None, square
           else np.sum(y**2, axis=1))
     d = d2 if squared else np.sqrt(d2)
     threshold = stats.chi2.ppf(probability, H.shape[0] if dof is None else dof)
-    inside = np.flatnonzero(d <= threshold)
+    if choose == "euclidean":  # the candidate nearest in pixels, then gated
+        best = int(np.argmin(np.sum(y**2, axis=1)))
+        return best if d[best] <= threshold else None
+    inside = np.flatnonzero(d < threshold if strict else d <= threshold)
     if len(inside) == 0:
         return None
     return int(inside[np.argmin(d[inside])]) if nearest else int(inside[0])
@@ -786,16 +842,42 @@ def _gate_hint(cases):
                 continue
             if (got is None and actual is None) or (got is not None and actual is not None and int(actual) == got):
                 return message
-        return None
+        return _gate_distances_said(actual, expected, case)
 
     return hint
 
 
+def _gate_distances_said(actual, expected, case):
+    """What d² says about the candidate the student chose, or the one they refused."""
+    from scipy import stats
+
+    candidates, x, P, H, R = (np.asarray(a, float) for a in case.args[:5])
+    probability = case.args[5] if len(case.args) > 5 else case.kwargs.get("probability", 0.99)
+    threshold = stats.chi2.ppf(probability, H.shape[0])
+    y = candidates - H @ x
+    d2 = np.einsum("ki,ki->k", y, np.linalg.solve(H @ P @ H.T + R, y.T).T)
+    if expected is None and actual is not None and 0 <= int(actual) < len(d2):
+        i = int(actual)
+        return (f"candidate {i} is {np.hypot(*y[i]):.1f} px from the prediction but at d² = {d2[i]:.2f}, above the "
+                f"quantile {threshold:.2f}: it is outside the gate. The gate bounds d², not a distance in pixels.")
+    if expected is not None and actual is None:
+        return (f"candidate {expected} is at d² = {d2[expected]:.2f}, within the quantile {threshold:.2f} "
+                f"(inside means <=): it is inside the gate.")
+    return None
+
+
 def _gate_slips(case):
-    m = np.shape(case.args[3])[0]
+    m, n = np.shape(case.args[3])
     said = [
         (dict(distance="euclidean"), "your distance is Euclidean (in pixels). The gate measures the distance in "
                                      "units of the innovation's spread: d² = yᵀ S⁻¹ y, with y = z - H x̄."),
+        (dict(choose="euclidean"), "your choice or your gate measures in pixels. Both use d² = yᵀ S⁻¹ y alone (the "
+                                   "nearest candidate is the one of smallest d²): a candidate far along a direction "
+                                   "where the prediction is unsure can be nearer, and inside the gate, while one close "
+                                   "by where it is sure is not."),
+        (dict(dof=n), f"your threshold is the χ² quantile with n = {n} degrees of freedom, the size of the state. "
+                      f"d² is a distance between measurements: m = {m} degrees of freedom, the rows of H."),
+        (dict(strict=True), "your gate rejects a candidate exactly on its boundary: inside means d² <= the quantile."),
         (dict(with_r=False), "your S is H P Hᵀ: the measurement noise is missing. A candidate's spread around the "
                              "prediction is the prediction's plus the sensor's, S = H P Hᵀ + R."),
         (dict(dof=1), f"your threshold is the χ² quantile with 1 degree of freedom; d² of an m-dimensional "
@@ -813,15 +895,19 @@ def mahalanobis_gate(student):
     x = np.array([100.0, 50.0, 2.0, 0.0])
     P_long = np.diag([40.0, 2.0, 1.0, 1.0])  # uncertain along x, sure along y
     R = np.diag([4.0, 4.0])
+    on_boundary = 1 - np.exp(-2.0)  # its χ² quantile with 2 degrees of freedom is 4.0 exactly (tested)
     cases = [
         Case("one candidate near the prediction", (np.array([[101.0, 51.0]]), x, P_long, H, R)),
         Case("no candidates (an empty (0, 2) array)", (np.zeros((0, 2)), x, P_long, H, R)),
         Case("far along x (where P is large) beats near along y (where it is small)",
-             (np.array([[100.0, 57.0], [112.0, 50.0]]), x, P_long, H, R)),
+             (np.array([[112.0, 50.0], [100.0, 57.0]]), x, P_long, H, R)),
         Case("only a false detection, outside the gate", (np.array([[100.0, 64.0]]), x, P_long, H, R)),
         Case("inside only once R is counted", (np.array([[100.0, 56.0]]), x, P_long, H, R)),
         Case("between the 1- and 2-degree-of-freedom gates", (np.array([[100.0, 57.0]]), x, P_long, H, R)),
         Case("the first inside the gate is not the nearest", (np.array([[100.0, 55.0], [101.0, 50.5]]), x, P_long, H, R)),
+        Case("between the 2- and 4-degree-of-freedom gates", (np.array([[100.0, 58.0]]), x, P_long, H, R)),
+        Case(f"exactly on the boundary: d² = 4, probability {on_boundary:.6f} (the 2σ ellipse, d² <= 4)",
+             (np.array([[104.0, 50.0]]), x, np.diag([2.0, 2.0, 1.0, 1.0]), H, np.diag([2.0, 2.0]), on_boundary)),
         Case("a correlated 2-D belief, probability 0.95",
              (np.array([[96.0, 47.0], [104.0, 47.0]]), x, np.array([[9.0, 6.0, 0, 0], [6.0, 9.0, 0, 0],
                                                                     [0, 0, 1.0, 0], [0, 0, 0, 1.0]]), H, R, 0.95)),
@@ -847,6 +933,9 @@ def _tracker_variant(case, *, gate=True, empty="predict", store="estimate"):
         none = frame is None or np.size(frame) == 0
         if none and empty == "skip":
             continue
+        if none and empty == "hold":
+            rows.append(x)
+            continue
         x_pred, P_pred = kalman.kf_predict(x, P, F, Q)
         x, P = x_pred, P_pred
         if not none:
@@ -865,6 +954,9 @@ def _hint_tracker(actual, expected, case):
     if len(actual) < T and close(actual, _tracker_variant(case, empty="skip"), atol=1e-7):
         return (f"your tracker returned {len(actual)} rows for {T} frames: a frame without candidates still "
                 f"passes, so predict, and keep the prediction as that frame's estimate.")
+    if close(actual, _tracker_variant(case, empty="hold"), atol=1e-7):
+        return ("on a frame without candidates your tracker kept the previous estimate. Time passes in every frame: "
+                "predict first (the object moves on, P grows), then keep the prediction when nothing updates it.")
     if close(actual, _tracker_variant(case, gate=False), atol=1e-7):
         return ("your tracker updates with a candidate the gate rejects: when mahalanobis_gate returns None, "
                 "the frame is a prediction only.")
@@ -910,7 +1002,7 @@ def _reference_rts(xs, Ps, F, Q):
     return kalman.rts_smoother(xs, Ps, F, Q)
 
 
-def _rts_variant(case, *, recursive=True, with_q=True, flip=False):
+def _rts_variant(case, *, recursive=True, with_q=True, flip=False, g_transposed=True):
     xs, Ps, F, Q = (np.asarray(a, float) for a in case.args)
     x_s, P_s = xs.copy(), Ps.copy()
     for k in range(len(xs) - 2, -1, -1):
@@ -919,7 +1011,7 @@ def _rts_variant(case, *, recursive=True, with_q=True, flip=False):
         ahead = x_s[k + 1] if recursive else xs[k + 1]
         x_s[k] = xs[k] + G @ (ahead - F @ xs[k])
         change = (P_pred - P_s[k + 1]) if flip else (P_s[k + 1] - P_pred)
-        P_s[k] = Ps[k] + G @ change @ G.T
+        P_s[k] = Ps[k] + G @ change @ (G.T if g_transposed else G)
     return x_s, P_s
 
 
@@ -928,11 +1020,14 @@ def _hint_rts(actual, expected, case):
     if pair is None:
         return None
     if close(pair[0], _rts_variant(case, recursive=False)[0], atol=1e-7) and not close(pair[0], expected[0], atol=1e-7):
-        return ("your correction at step k uses the *filtered* estimate of step k+1. The smoother is a recursion "
-                "backwards: step k is corrected by the already *smoothed* step k+1, so the last measurements reach "
-                "the first steps.")
+        return ("your correction at step k uses the *filtered* estimate of step k+1 (a loop that runs forwards "
+                "does exactly that). Loop backwards, from the second-to-last step down to the first: then step k+1 "
+                "is already *smoothed* when step k uses it, and the last measurements reach the first steps.")
     if close(pair[0], _rts_variant(case, with_q=False)[0], atol=1e-7) and not close(pair[0], expected[0], atol=1e-7):
         return "your predicted covariance lacks Q: P̄ₖ₊₁ = F Pₖ Fᵀ + Q, as in the filter's prediction."
+    if close(pair[1], _rts_variant(case, g_transposed=False)[1], atol=1e-7) and not close(pair[1], expected[1], atol=1e-7):
+        return ("your covariance correction multiplies by G on the right, not by Gᵀ: a covariance transforms "
+                "as G (Pˢₖ₊₁ - P̄ₖ₊₁) Gᵀ, which keeps it symmetric.")
     if close(pair[1], _rts_variant(case, flip=True)[1], atol=1e-7) and not close(pair[1], expected[1], atol=1e-7):
         return ("your covariance correction has the wrong sign: Pˢₖ = Pₖ + G (Pˢₖ₊₁ - P̄ₖ₊₁) Gᵀ; the smoothed "
                 "covariance is smaller than the filtered one.")
