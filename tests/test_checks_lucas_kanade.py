@@ -184,8 +184,10 @@ def test_extract_local_region_accepts_correct(impl, capsys):
     (lambda image, x, y, w: image[y - w // 2:y + w // 2 + 1, x - w // 2:x + w // 2 + 1], r"negative start"),
 ])
 def test_extract_local_region_rejects_mistakes(impl, hint):
-    with pytest.raises(AssertionError, match=hint):
+    with pytest.raises(AssertionError, match=hint) as failure:
         checks.extract_local_region(impl)
+    hints = str(failure.value).split("Hint:")[1]
+    assert "h + 1" not in hints and "max(0" not in hints  # the idea and the pitfall, never the line
 
 
 # --------------------------------------------------------------------------- solve_linear_system
@@ -528,6 +530,7 @@ def _dense_uint8(I1, I2, w, min_eigenvalue=1.0):
 @pytest.mark.parametrize("impl, hint", [
     (_dense_mistake(sums=True), r"tests window sums"),
     (_dense_mistake(product_of_means=True), r"mean\(Ix\) \* mean\(It\)"),
+    (_dense_mistake(matrix_of_means=True), r"NaN at every pixel.*Products of window means.*determinant D"),
     (_dense_mistake(border=False), r"within window_size // 2 of the border"),
     (_dense_mistake(guard="determinant"), r"tests the determinant"),
     (_dense_mistake(sign=-1.0), r"opposite sign"),
@@ -722,6 +725,38 @@ def _warp_last_column_outside(image, U, V):
     return out
 
 
+def _warp_unclipped_neighbour(image, U, V):
+    """x0 = floor(x) with its neighbour x0 + 1 unclipped: past the array on the last column."""
+    image = np.asarray(image, dtype=np.float64)
+    H, W = image.shape
+    rows, cols = np.indices(image.shape, dtype=np.float64)
+    x, y = cols + U, rows + V
+    outside = ~np.isfinite(x + y) | (x < 0) | (x > W - 1) | (y < 0) | (y > H - 1)
+    x, y = np.where(outside, 0.0, x), np.where(outside, 0.0, y)
+    x0, y0 = np.floor(x).astype(int), np.floor(y).astype(int)
+    fx, fy = x - x0, y - y0
+    out = ((1 - fy) * ((1 - fx) * image[y0, x0] + fx * image[y0, x0 + 1])
+           + fy * ((1 - fx) * image[y0 + 1, x0] + fx * image[y0 + 1, x0 + 1]))
+    out[outside] = np.nan
+    return out
+
+
+def _warp_swapped_fractions(image, U, V):
+    """The fraction along y weighs the left and right neighbours, the one along x the rows."""
+    image = np.asarray(image, dtype=np.float64)
+    H, W = image.shape
+    rows, cols = np.indices(image.shape, dtype=np.float64)
+    x, y = cols + U, rows + V
+    outside = ~np.isfinite(x + y) | (x < 0) | (x > W - 1) | (y < 0) | (y > H - 1)
+    x, y = np.where(outside, 0.0, x), np.where(outside, 0.0, y)
+    x0, y0 = np.minimum(np.floor(x).astype(int), W - 2), np.minimum(np.floor(y).astype(int), H - 2)
+    fy, fx = x - x0, y - y0
+    out = ((1 - fy) * ((1 - fx) * image[y0, x0] + fx * image[y0, x0 + 1])
+           + fy * ((1 - fx) * image[y0 + 1, x0] + fx * image[y0 + 1, x0 + 1]))
+    out[outside] = np.nan
+    return out
+
+
 def _warp_nan_flow_unchecked(image, U, V):
     """Bilinear and right wherever the flow is a number, but NaN flow indexes garbage."""
     out = warp_by_hand(image, np.nan_to_num(U), np.nan_to_num(V))
@@ -735,6 +770,8 @@ def _warp_nan_flow_unchecked(image, U, V):
     (_warp_nearest, r"nearest pixel"),
     (_warp_clamped, r"must be NaN"),
     (_warp_last_column_outside, r"exactly on the last column it is inside"),
+    (_warp_unclipped_neighbour, r"index ran past the image.*x0 \+ 1 is W"),
+    (_warp_swapped_fractions, r"fractional parts are swapped"),
     (lambda image, U, V: cv2.remap(image.astype(np.float32), *np.indices(image.shape, dtype=np.float32)[::-1],
                                    cv2.INTER_LINEAR), r"calls cv2.remap"),
 ])
@@ -755,14 +792,15 @@ exec(
     "    return -np.ones(I1.shape), np.ones(I1.shape)\n"  # wrong: the check's stand-in is used
     "def upsample(F, shape, factor):\n"
     "    return factor * F.repeat(2, 0).repeat(2, 1)[:shape[0], :shape[1]]\n"
-    "def make(factor=2.0, update='whole', fill_warp=True, median=True, final_nan=True, one_level=False):\n"
+    "def make(factor=2.0, update='whole', fill_warp=True, median=True, final_nan=True, one_level=False,\n"
+    "         fine_first=False, fill='median'):\n"
     "    def coarse_to_fine_lucas_kanade(I1, I2, window_size, levels, iterations=3):\n"
     "        if one_level:\n"
     "            levels = 0\n"
     "        p1, p2 = flow.gaussian_pyramid(I1, levels), flow.gaussian_pyramid(I2, levels)\n"
     "        U = np.zeros(p1[-1].shape)\n"
     "        V = np.zeros(p1[-1].shape)\n"
-    "        for level in reversed(range(levels + 1)):\n"
+    "        for level in (range(levels + 1) if fine_first else reversed(range(levels + 1))):\n"
     "            J1, J2 = p1[level], p2[level]\n"
     "            if level != levels:\n"
     "                U, V = upsample(U, J1.shape, factor), upsample(V, J1.shape, factor)\n"
@@ -779,7 +817,11 @@ exec(
     "                ok = ~np.isnan(U1)\n"
     "                if not ok.any():\n"
     "                    continue\n"
-    "                if median:\n"
+    "                if fill == 'none':\n"
+    "                    pass\n"
+    "                elif fill == 'zeros':\n"
+    "                    U1[~ok], V1[~ok] = 0.0, 0.0\n"
+    "                elif median:\n"
     "                    U1[~ok], V1[~ok] = np.median(U1[ok]), np.median(V1[ok])\n"
     "                else:\n"
     "                    U1[~ok], V1[~ok] = U[~ok], V[~ok]\n"
@@ -837,10 +879,37 @@ def test_coarse_to_fine_reference_follows_the_truth():
     (dict(fill_warp=False), r"given a frame with NaN.*Replace them"),
     (dict(median=False), r"kept the old guess.*median"),
     (dict(final_nan=False), r"must be NaN"),
+    # the warp's NaN replaced, but (U, V) left NaN where unreliable: the NaN come from the flow, not the warp
+    (dict(fill="none"), r"they come from your \(U, V\).*median"),
+    (dict(fill="zeros"), r"you put 0 there.*median"),
+    (dict(fine_first=True), r"first warp was on a 48x64 frame, not on the coarsest level \(12x16\).*wrong order"),
 ])
 def test_coarse_to_fine_rejects_mistakes(mistake, hint):
     with pytest.raises(AssertionError, match=hint):
         checks.coarse_to_fine_lucas_kanade(_C2F["make"](**mistake))
+
+
+exec(
+    "def from_the_image_up(I1, I2, window_size, levels, iterations=3):\n"
+    "    # levels run fine first, the flow started on the image's grid: every shape fits, the result is coarse\n"
+    "    p1, p2 = flow.gaussian_pyramid(I1, levels), flow.gaussian_pyramid(I2, levels)\n"
+    "    U = V = np.zeros(p1[0].shape)\n"
+    "    for level in range(levels + 1):\n"
+    "        J1, J2 = p1[level], p2[level]\n"
+    "        U, V = (2 * F.repeat(2, 0).repeat(2, 1)[:J1.shape[0], :J1.shape[1]] for F in (U, V))\n"
+    "        Ix, Iy = compute_gradients(J1)\n"
+    "        for _ in range(iterations):\n"
+    "            warped = warp(J2, U, V)\n"
+    "            linearised = np.where(np.isfinite(warped), warped, J1) - Ix * U - Iy * V\n"
+    "            U_new, V_new = lucas_kanade_vectorized(J1, linearised, window_size)\n"
+    "            last = np.isfinite(U_new)\n"
+    "            U, V = np.where(last, U_new, np.nanmedian(U_new)), np.where(last, V_new, np.nanmedian(V_new))\n"
+    "    return np.where(last, U, np.nan), np.where(last, V, np.nan)\n", _C2F)
+
+
+def test_coarse_to_fine_names_the_level_order_before_the_shape():
+    with pytest.raises(AssertionError, match=r"first warp was on a 48x64 frame.*wrong order"):
+        checks.coarse_to_fine_lucas_kanade(_C2F["from_the_image_up"])
 
 
 def test_coarse_to_fine_forbids_the_library_pyramid_driver():

@@ -279,14 +279,13 @@ def _hint_region(actual, expected, case):
     if close(actual, _region(image, x - h, x + h, y - h, y + h)) or close(actual, image[x - h:x + h, y - h:y + h]):
         return ("this is the notes' slice as written, image[x - w//2 : x + w//2, y - w//2 : y + w//2], with two "
                 "mistakes: x and y are swapped (the first index of an image is the row, y) and the window is even "
-                "(a slice excludes its end, so it has w - 1 pixels and cannot be centred). Write "
-                "image[y - h : y + h + 1, x - h : x + h + 1] with h = window_size // 2.")
+                "(a slice excludes its end, so it has w - 1 pixels and cannot be centred). Index rows by y, and "
+                "end each slice one past the window's last pixel.")
     if close(actual, _region(image, y - h, y + h, x - h, x + h)) or close(actual, image[y - h:y + h, x - h:x + h]):
         return ("this is the notes' slice [y - w//2 : y + w//2]: it has w - 1 pixels (an even window), so it "
                 "cannot be centred. The end of a slice is excluded: end at y + w//2 + 1.")
     if close(actual, _region(image, x - h, x + h + 1, y - h, y + h + 1)) or close(actual, _region(image, x - h, x + h, y - h, y + h)):
-        return ("x and y are swapped: the first index of an image is the row (y), the second the column (x); "
-                "write image[y - h : y + h + 1, x - h : x + h + 1].")
+        return ("x and y are swapped: the first index of an image is the row (y), the second the column (x).")
     if close(actual, _region(image, y, y + w, x, x + w)) or close(actual, _region(image, y - w, y, x - w, x)):
         return "the window is off-centre: it must run from y - h to y + h (h = window_size // 2), around the pixel."
     if actual.shape == (w, w) and expected.shape != (w, w):
@@ -295,7 +294,8 @@ def _hint_region(actual, expected, case):
                 "the image's own pixels, and is smaller there; the caller decides what a partial window is worth.")
     if actual.size == 0 or (actual.shape != expected.shape and (y - h < 0 or x - h < 0)):
         return ("at the border y - h (or x - h) is negative, and NumPy counts a negative start from the end of "
-                "the array. Clip it: image[max(0, y - h) : y + h + 1, max(0, x - h) : x + h + 1].")
+                "the array, so the slice is empty or comes from the other side. Clip each start at 0; the end "
+                "needs no clipping, since a slice stops at the end of the array by itself.")
     return None
 
 
@@ -637,7 +637,7 @@ def _hint_flow_uv_order(actual, expected, case):
 # --------------------------------------------------------------------------- lucas_kanade_vectorized
 
 def _dense_variant(I1, I2, window_size, min_eigenvalue=1.0, *, sums=False, product_of_means=False,
-                   border=True, guard="eigenvalue", gradient_of="first", sign=1.0):
+                   matrix_of_means=False, border=True, guard="eigenvalue", gradient_of="first", sign=1.0):
     """The vectorized flow with one deliberate mistake, to recognise it in a student's result."""
     from scipy import ndimage
 
@@ -651,7 +651,9 @@ def _dense_variant(I1, I2, window_size, min_eigenvalue=1.0, *, sums=False, produ
         return n * ndimage.uniform_filter(image, window_size, mode="nearest")
 
     a, b, c = box(Ix * Ix), box(Ix * Iy), box(Iy * Iy)
-    if product_of_means:
+    if matrix_of_means:  # AᵀA / n from products of means too: one vector times itself, singular
+        a, b, c = box(Ix) * box(Ix) / n, box(Ix) * box(Iy) / n, box(Iy) * box(Iy) / n
+    if product_of_means or matrix_of_means:
         p, q = box(Ix) * box(It) / n, box(Iy) * box(It) / n
     else:
         p, q = box(Ix * It), box(Iy * It)
@@ -685,6 +687,21 @@ def _hint_dense_product_of_means(actual, expected, case):
     if _commonclose(actual, _dense_variant(I1, I2, w, product_of_means=True)):
         return ("you multiplied window means, mean(Ix) * mean(It), where the normal equations hold the mean of "
                 "the product, mean(Ix * It): multiply pixel by pixel first, then take the window mean.")
+    return None
+
+
+def _hint_dense_matrix_of_means(actual, expected, case):
+    if not isinstance(actual, (tuple, list)) or len(actual) != 2:
+        return None
+    a, e = np.asarray(actual[0], dtype=np.float64), np.asarray(expected[0], dtype=np.float64)
+    if a.shape != e.shape or not np.all(np.isnan(a)) or not np.any(np.isfinite(e)):
+        return None
+    I1, I2, w = case.args[:3]
+    if np.all(np.isnan(_dense_variant(I1, I2, w, case.kwargs.get("min_eigenvalue", 1.0), matrix_of_means=True)[0])):
+        return ("your flow is NaN at every pixel: no window passes the guard. Products of window means do that: "
+                "mean(Ix)², mean(Ix) mean(Iy) and mean(Iy)² make a matrix that is one vector times itself, so its "
+                "determinant D and its smaller eigenvalue are 0 everywhere. Each entry of AᵀA / n is the window "
+                "mean of a product taken pixel by pixel.")
     return None
 
 
@@ -729,7 +746,8 @@ def _hint_dense_cramer(actual, expected, case):
 
 
 def _dense_flow_hints():
-    return [_hint_flow_transposed, _hint_flow_uv_order, _hint_flow_sign, _hint_flow_uint8, _hint_dense_border,
+    return [_hint_flow_transposed, _hint_flow_uv_order, _hint_flow_sign, _hint_flow_uint8, _hint_dense_matrix_of_means,
+            _hint_dense_border,
             _hint_dense_sums, _hint_dense_guard, _hint_dense_product_of_means, _hint_flow_gradient_frame,
             _hint_dense_cramer]
 
@@ -934,18 +952,24 @@ def _reference_warp(image, U, V):
     return out
 
 
-def _warp_variant(image, U, V, *, sign=1.0, swap=False, order=1, clamp=False):
+def _warp_variant(image, U, V, *, sign=1.0, swap=False, order=1, clamp=False, swap_fractions=False):
     """The warp with one deliberate mistake, to recognise it in a student's result."""
-    from scipy import ndimage
-
     image = np.asarray(image, dtype=np.float64)
+    H, W = image.shape
     U, V = (np.asarray(V, float), np.asarray(U, float)) if swap else (np.asarray(U, float), np.asarray(V, float))
     rows, cols = np.indices(image.shape, dtype=np.float64)
     rows, cols = rows + sign * V, cols + sign * U
-    outside = (rows < 0) | (rows > image.shape[0] - 1) | (cols < 0) | (cols > image.shape[1] - 1)
+    outside = (rows < 0) | (rows > H - 1) | (cols < 0) | (cols > W - 1)
+    rows, cols = np.clip(np.nan_to_num(rows), 0, H - 1), np.clip(np.nan_to_num(cols), 0, W - 1)
     if order == 0:
         rows, cols = np.rint(rows), np.rint(cols)
-    out = ndimage.map_coordinates(image, [np.nan_to_num(rows), np.nan_to_num(cols)], order=1, mode="nearest")
+    y0 = np.minimum(np.floor(rows).astype(int), max(H - 2, 0))
+    x0 = np.minimum(np.floor(cols).astype(int), max(W - 2, 0))
+    fy, fx = rows - y0, cols - x0
+    if swap_fractions:
+        fx, fy = fy, fx
+    out = ((1 - fy) * ((1 - fx) * image[y0, x0] + fx * image[y0, x0 + 1])
+           + fy * ((1 - fx) * image[y0 + 1, x0] + fx * image[y0 + 1, x0 + 1]))
     if not clamp:
         out[outside] = np.nan
     return out
@@ -964,6 +988,9 @@ def _hint_warp(actual, expected, case):
                         "(x + U, y + V), weighted by the fractional parts."),
         (dict(clamp=True), "where (x + U, y + V) falls outside the image the result must be NaN (there is no "
                            "sample there), not a border pixel repeated."),
+        (dict(swap_fractions=True), "the two fractional parts are swapped: the weight between the left and the "
+                                    "right neighbour is the fraction along x (of x + U), the one between the row "
+                                    "above and below the fraction along y."),
     ]
     for options, message in checks:
         if close(actual, _warp_variant(image, U, V, **options), atol=1e-9) and not close(actual, expected):
@@ -977,6 +1004,15 @@ def _hint_warp(actual, expected, case):
                 "neighbour does not run off the image).")
     if close(actual.T, expected):
         return "your result is transposed: images are indexed [row, column], [y, x]."
+    return None
+
+
+def _hint_warp_index_error(actual, expected, case):
+    if isinstance(actual, _Raised) and isinstance(actual.error, IndexError):
+        return ("an index ran past the image. A point exactly on the last column (x + U = W - 1) or the last row "
+                "is inside, but there the floor is W - 1 and its right-hand (or lower) neighbour x0 + 1 is W, one "
+                "past the array. That neighbour's weight is 0 there, so keep the neighbour's index inside the "
+                "image; and give the points outside an index inside too, before you index with them.")
     return None
 
 
@@ -997,19 +1033,61 @@ def warp(student):
                                              rng.uniform(-1, 1, (4, 7)), rng.uniform(-1, 1, (4, 7)))),
         Case("NaN in the flow (no estimate there) gives NaN", (image, np.where(image > 128, np.nan, 0.4), zero - 0.3)),
     ]
-    return run_check("warp", student, _reference_warp, cases, compare=compare_arrays(atol=1e-9),
-                     hints=[_hint_warp], forbidden=INTERPOLATORS)
+    return run_check("warp", _catching(student) if callable(student) else student, _reference_warp, cases,
+                     compare=_allowing_raised(compare_arrays(atol=1e-9)),
+                     hints=[_hint_warp_index_error, _hint_warp], forbidden=INTERPOLATORS)
 
 
 # --------------------------------------------------------------------------- coarse_to_fine_lucas_kanade
 
-def _reference_dense(I1, I2, window_size, min_eigenvalue=1.0):
-    """The vectorized flow, standing in for the student's; says so when the second frame holds NaN."""
+def _reference_dense(I1, I2, window_size, min_eigenvalue=1.0, *, nan_flow=False):
+    """The vectorized flow, standing in for the student's; says so when the second frame holds NaN,
+    and where they come from: the flow (``nan_flow``, the last warp was given NaN) or the warp."""
     if not np.all(np.isfinite(np.asarray(I2, dtype=np.float64))):
+        if nan_flow:
+            raise ValueError("lucas_kanade_vectorized was given a frame with NaN, and they come from your (U, V): "
+                             "the new estimate is NaN at the unreliable windows, and a NaN flow makes the warp and "
+                             "Ix U + Iy V NaN there. Where the new estimate is NaN, put the median of the level's "
+                             "reliable estimates, so that the next warp has a guess everywhere.")
         raise ValueError("lucas_kanade_vectorized was given a frame with NaN (the warp's samples that fell "
                          "outside the image): a box filter spreads NaN along the rows. Replace them by the first "
                          "frame's pixels before estimating.")
     return _ref().lucas_kanade(I1, I2, window_size, min_eigenvalue)
+
+
+class _Trace:
+    """What the student's coarse-to-fine loop gave the warp, case by case: the shapes of frame and
+    flow, and whether the flow held NaN (so that a hint can tell the level order and where a NaN came from)."""
+
+    def __init__(self):
+        self.reset()
+
+    def reset(self):
+        self.warp_shapes, self.flow_shapes, self.nan_flow = [], [], False
+
+    def warp(self, image, U, V):
+        self.warp_shapes.append(np.shape(image))
+        self.flow_shapes.append(np.shape(U))
+        self.nan_flow = not (np.all(np.isfinite(U)) and np.all(np.isfinite(V)))
+        return _reference_warp(image, U, V)
+
+    def dense(self, I1, I2, window_size, min_eigenvalue=1.0):
+        return _reference_dense(I1, I2, window_size, min_eigenvalue, nan_flow=self.nan_flow)
+
+    def hint_level_order(self, actual, expected, case):
+        I1, levels = case.args[0], case.args[3]
+        coarsest = _flow().gaussian_pyramid(I1, levels)[-1].shape
+        if not levels or not self.warp_shapes or self.warp_shapes[0] == coarsest:
+            return None
+        first = self.warp_shapes[0]
+        # not the coarsest frame, and a flow made for another level or frames that shrink: finer levels first
+        # (a loop on the image's level alone has neither, and gets the single-level hint)
+        if self.flow_shapes[0] != first or any(np.prod(s) < np.prod(first) for s in self.warp_shapes):
+            return (f"your first warp was on a {self.warp_shapes[0][0]}x{self.warp_shapes[0][1]} frame, not on the "
+                    f"coarsest level ({coarsest[0]}x{coarsest[1]}): the levels run in the wrong order. Start at the "
+                    "coarsest level (the last in the pyramid's list) and work down to the image (the first), so "
+                    "that each level starts from the coarser level's flow.")
+        return None
 
 
 def _upsample_nearest(F, shape):
@@ -1022,7 +1100,8 @@ def _coarse_to_fine(I1, I2, window_size, levels, iterations=3, *, factor=2.0, up
 
     ``update``: "whole" (the exercise: the linearised frame gives the whole flow), "increment" (the
     flow of the warped frame added to the guess), "residual" (the flow of the warped frame taken as
-    the flow). ``fill``: "median" (the exercise) or "keep" (an unreliable pixel keeps its guess).
+    the flow). ``fill``: "median" (the exercise), "zeros" (an unreliable pixel gets 0) or "keep" (it
+    keeps its guess).
     """
     flow = _flow()
     pyramid1, pyramid2 = flow.gaussian_pyramid(I1, levels), flow.gaussian_pyramid(I2, levels)
@@ -1048,6 +1127,8 @@ def _coarse_to_fine(I1, I2, window_size, levels, iterations=3, *, factor=2.0, up
             if fill == "median":  # the next warp needs a guess everywhere
                 U = np.where(reliable, U_new, np.median(U_new[reliable]))
                 V = np.where(reliable, V_new, np.median(V_new[reliable]))
+            elif fill == "zeros":
+                U, V = np.where(reliable, U_new, 0.0), np.where(reliable, V_new, 0.0)
             else:
                 U, V = np.where(reliable, U_new, U), np.where(reliable, V_new, V)
     if final_nan:
@@ -1082,6 +1163,14 @@ def _hint_coarse_to_fine(actual, expected, case):
         return ("you took the flow between J1 and the warped frame as the new flow: that is only what is left of "
                 "the motion. Subtract Ix U + Iy V (the linearisation around the guess) from the warped frame first, "
                 "and the flow it gives is the whole flow.")
+    if like(fill="zeros") and like(fill="keep"):
+        return ("where the new estimate is NaN your flow is 0, no motion: you put 0 there, or kept the old guess, "
+                "which was 0 there. Give those pixels the median of the level's reliable estimates instead, so that "
+                "every pixel starts the next warp from a sensible guess.")
+    if like(fill="zeros"):
+        return ("where the new estimate is NaN you put 0 (no motion); give those pixels the median of the level's "
+                "reliable estimates instead: an unreliable window says nothing about its motion, and 0 pulls the "
+                "next warp, and the windows beside it, towards no motion.")
     if like(fill="keep"):
         return ("where the new estimate is NaN you kept the old guess; give those pixels the median of the level's "
                 "reliable estimates instead, so that every pixel starts the next warp from a sensible guess (the "
@@ -1110,12 +1199,20 @@ def coarse_to_fine_lucas_kanade(student):
              (np.where(np.arange(64) < 32, _pattern((48, 64), seed=12), 128.0),
               np.where(np.arange(64) < 32, _pattern((48, 64), (2.0, 1.0), seed=12), 128.0), 7, 2, 2)),
     ]
-    stand_ins = {"compute_gradients": _ref().compute_gradients, "warp": _reference_warp,
-                 "lucas_kanade_vectorized": _reference_dense}
-    return run_check("coarse_to_fine_lucas_kanade", _catching(student, stand_ins) if callable(student) else student,
-                     _coarse_to_fine, cases,
+    trace = _Trace()
+    stand_ins = {"compute_gradients": _ref().compute_gradients, "warp": trace.warp,
+                 "lucas_kanade_vectorized": trace.dense}
+    if callable(student):
+        caught = _catching(student, stand_ins)
+
+        @functools.wraps(caught)
+        def student(*args, **kwargs):  # each case traced from its start
+            trace.reset()
+            return caught(*args, **kwargs)
+
+    return run_check("coarse_to_fine_lucas_kanade", student, _coarse_to_fine, cases,
                      compare=_allowing_raised(compare_tuple_of_arrays(("U", "V"), atol=1e-6)),
-                     hints=[_hint_flow_uv_order, _hint_coarse_to_fine],
+                     hints=[trace.hint_level_order, _hint_flow_uv_order, _hint_coarse_to_fine],
                      forbidden=["motionlab.flow.lucas_kanade.iterative_lucas_kanade",
                                 "motionlab.flow.lucas_kanade.pyramidal_lucas_kanade", "cv2.calcOpticalFlowPyrLK",
                                 "cv2.calcOpticalFlowFarneback", "skimage.registration"])
