@@ -11,9 +11,9 @@ from scipy import ndimage, sparse
 from scipy.sparse.linalg import spsolve
 
 from motionlab.data import sequences
-from motionlab.flow import angular_error, endpoint_error, lucas_kanade
+from motionlab.flow import angular_error, endpoint_error, lucas_kanade, warp
 from motionlab.flow.horn_schunck import (HS_AVERAGE_KERNEL, horn_schunck, horn_schunck_energy, hs_average,
-                                         hs_derivatives, pyramid_levels, warp)
+                                         hs_derivatives, pyramid_levels)
 
 
 def smooth_pair(shape=(24, 30), shift=(0.4, -0.3), seed=0):

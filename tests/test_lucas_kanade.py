@@ -12,7 +12,7 @@ from scipy import ndimage
 from skimage.registration import optical_flow_ilk
 
 from motionlab.data import sequences
-from motionlab.flow import angular_error, density, endpoint_error
+from motionlab.flow import angular_error, density, endpoint_error, gaussian_pyramid, warp
 
 lk = importlib.import_module("motionlab.flow.lucas_kanade")
 
@@ -267,20 +267,20 @@ def test_lucas_kanade_rejects_bad_input(kwargs, error, name):
 @pytest.mark.parametrize("shape", [(64, 80), (33, 47)])
 def test_gaussian_pyramid_matches_cv2_pyrdown(shape):
     image = np.random.default_rng(5).uniform(0, 255, shape)
-    pyramid = lk.gaussian_pyramid(image, 2)
+    pyramid = gaussian_pyramid(image, 2)
     expected = image
     for level in pyramid[1:]:
         expected = cv2.pyrDown(expected)
         np.testing.assert_allclose(level, expected, atol=1e-9)
 
 
-def test_warp_image_is_bilinear_sampling():
+def test_warp_with_the_border_repeated_is_bilinear_sampling():
     rng = np.random.default_rng(6)
     image = rng.uniform(0, 255, (20, 25))
     U, V = rng.uniform(-2, 2, (2, 20, 25))
     ys, xs = np.indices(image.shape, dtype=float)
     expected = ndimage.map_coordinates(image, [ys + V, xs + U], order=1, mode="nearest")
-    np.testing.assert_allclose(lk.warp_image(image, U, V), expected, atol=1e-9)
+    np.testing.assert_allclose(warp(image, U, V, fill=None), expected, atol=1e-9)
 
 
 def test_iterative_and_pyramidal_dense_lk_recover_large_motion():

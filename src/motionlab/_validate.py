@@ -14,6 +14,7 @@ import numpy as np
 __all__ = [
     "as_image",
     "as_gray_uint8",
+    "as_float_image",
     "same_shape",
     "check_positive_int",
     "check_odd_int",
@@ -66,6 +67,19 @@ def as_gray_uint8(value, name: str) -> np.ndarray:
     """Check that ``value`` is a 2-D uint8 gray image (H, W)."""
     value = as_image(value, name, ndim=(2,), dtypes=(np.uint8,))
     return value
+
+
+def as_float_image(value, name: str) -> np.ndarray:
+    """Check that ``value`` is a finite 2-D real image (H, W) and return it as float64.
+
+    The one validator of the float-image functions (flow, filters): a uint8 frame becomes float64
+    in 0..255, so differences cannot wrap around. A copy only when the dtype changes.
+    """
+    if isinstance(value, np.ndarray) and value.ndim == 3:
+        raise ValueError(f"{name} must be a 2-D gray image (H, W), got shape {value.shape}; "
+                         f"convert a colour frame with cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY) first")
+    value = check_finite(as_image(value, name, ndim=(2,)), name)
+    return value.astype(np.float64, copy=False)
 
 
 def same_shape(a: np.ndarray, b: np.ndarray, name_a: str, name_b: str) -> None:

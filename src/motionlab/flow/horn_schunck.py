@@ -1,11 +1,11 @@
-"""Horn-Schunck optical flow (unit 4): brightness constancy plus global smoothness.
+r"""Horn-Schunck optical flow (unit 4): brightness constancy plus global smoothness.
 
 Horn and Schunck (1981) find the flow ``(u, v)`` that minimises, over the whole image,
 
 .. math::
 
-    E(u, v) = \\sum_{x} (I_x u + I_y v + I_t)^2
-              + \\alpha^2 \\left(\\|\\nabla u\\|^2 + \\|\\nabla v\\|^2\\right),
+    E(u, v) = \sum_{x} (I_x u + I_y v + I_t)^2
+              + \alpha^2 \left(\|\nabla u\|^2 + \|\nabla v\|^2\right),
 
 the optical flow constraint (the data term) plus a penalty on the flow's variation
 (the smoothness term). Its Euler-Lagrange equations, with the Laplacian approximated
@@ -13,9 +13,9 @@ by ``ū - u`` (``ū`` a weighted average of the neighbours), give the Jacobi ite
 
 .. math::
 
-    u^{k+1} = \\bar u^k - I_x \\frac{I_x \\bar u^k + I_y \\bar v^k + I_t}{\\alpha^2 + I_x^2 + I_y^2},
-    \\qquad
-    v^{k+1} = \\bar v^k - I_y \\frac{I_x \\bar u^k + I_y \\bar v^k + I_t}{\\alpha^2 + I_x^2 + I_y^2}.
+    u^{k+1} = \bar u^k - I_x \frac{I_x \bar u^k + I_y \bar v^k + I_t}{\alpha^2 + I_x^2 + I_y^2},
+    \qquad
+    v^{k+1} = \bar v^k - I_y \frac{I_x \bar u^k + I_y \bar v^k + I_t}{\alpha^2 + I_x^2 + I_y^2}.
 
 ``levels > 1`` adds what makes the classic method competitive (Sun, Roth & Black,
 2010): a coarse-to-fine pyramid, several warps per level (the constraint is
@@ -34,13 +34,15 @@ References
 
 from __future__ import annotations
 
+from functools import partial
 from typing import Callable
 
 import cv2
 import numpy as np
 from scipy import ndimage
 
-from .._validate import as_image, check_finite, check_number, check_positive_int, same_shape
+from .._validate import as_float_image, check_number, check_positive_int, same_shape
+from ._coarse_to_fine import _warp, coarse_to_fine, five_point_derivative
 
 __all__ = [
     "HS_AVERAGE_KERNEL",
@@ -49,7 +51,6 @@ __all__ = [
     "horn_schunck_energy",
     "hs_iterate",
     "horn_schunck",
-    "warp",
     "pyramid_levels",
     "remove_local_mean",
 ]
@@ -58,27 +59,17 @@ __all__ = [
 #: neighbours, 1/12 for the four corners, 0 for the centre. The weights sum to 1.
 HS_AVERAGE_KERNEL = np.array([[1, 2, 1], [2, 0, 2], [1, 2, 1]], dtype=np.float64) / 12.0
 
-# The five-point central difference (1/12)[1, -8, 0, 8, -1] used by the pyramid version.
-_CENTRAL_5 = np.array([[1.0, -8.0, 0.0, 8.0, -1.0]]) / 12.0
-
-
 # --------------------------------------------------------------------------- pieces
 
-def _as_frame(value, name: str) -> np.ndarray:
-    value = as_image(value, name, ndim=(2,))
-    check_finite(value, name)
-    return value.astype(np.float64, copy=False)
-
-
 def hs_derivatives(I1, I2):
-    """The derivative estimates of Horn & Schunck: averages of first differences over a 2x2x2 cube.
+    r"""The derivative estimates of Horn & Schunck: averages of first differences over a 2x2x2 cube.
 
     With rows ``i`` (y), columns ``j`` (x) and frames ``k``,
 
     .. math::
 
-        I_x \\approx \\tfrac14 \\left[(I_{i,j+1,k} - I_{i,j,k}) + (I_{i+1,j+1,k} - I_{i+1,j,k})
-                 + (I_{i,j+1,k+1} - I_{i,j,k+1}) + (I_{i+1,j+1,k+1} - I_{i+1,j,k+1})\\right]
+        I_x \approx \tfrac14 \left[(I_{i,j+1,k} - I_{i,j,k}) + (I_{i+1,j+1,k} - I_{i+1,j,k})
+                 + (I_{i,j+1,k+1} - I_{i,j,k+1}) + (I_{i+1,j+1,k+1} - I_{i+1,j,k+1})\right]
 
     and likewise for ``I_y`` (differences between rows) and ``I_t`` (between frames).
     All three estimate the derivatives at the same point, the cube's centre
@@ -94,8 +85,8 @@ def hs_derivatives(I1, I2):
     -------
     Ix, Iy, It : ndarray (H, W), float64
     """
-    I1 = _as_frame(I1, "I1")
-    I2 = _as_frame(I2, "I2")
+    I1 = as_float_image(I1, "I1")
+    I2 = as_float_image(I2, "I2")
     same_shape(I1, I2, "I1", "I2")
     a = np.pad(I1, ((0, 1), (0, 1)), mode="edge")
     b = np.pad(I2, ((0, 1), (0, 1)), mode="edge")
@@ -108,12 +99,12 @@ def hs_derivatives(I1, I2):
 
 
 def hs_average(U):
-    """The weighted neighbourhood average ``ū`` of Horn & Schunck (1981).
+    r"""The weighted neighbourhood average ``ū`` of Horn & Schunck (1981).
 
     .. math::
 
-        \\bar u_{i,j} = \\tfrac16 (u_{i-1,j} + u_{i,j+1} + u_{i+1,j} + u_{i,j-1})
-                      + \\tfrac1{12} (u_{i-1,j-1} + u_{i-1,j+1} + u_{i+1,j+1} + u_{i+1,j-1})
+        \bar u_{i,j} = \tfrac16 (u_{i-1,j} + u_{i,j+1} + u_{i+1,j} + u_{i,j-1})
+                      + \tfrac1{12} (u_{i-1,j-1} + u_{i-1,j+1} + u_{i+1,j+1} + u_{i+1,j-1})
 
     Outside the image the border values are repeated (a zero-flux boundary).
     ``ū - u`` approximates the Laplacian (times 1/3, on a unit grid).
@@ -126,7 +117,7 @@ def hs_average(U):
     -------
     ndarray (H, W), float64
     """
-    U = _as_frame(U, "U")
+    U = as_float_image(U, "U")
     return _average(U)
 
 
@@ -149,12 +140,12 @@ def _smoothness(U: np.ndarray) -> float:
 
 
 def horn_schunck_energy(I1, I2, U, V, alpha) -> float:
-    """The discrete energy that the Jacobi iteration of :func:`horn_schunck` (``levels=1``) minimises.
+    r"""The discrete energy that the Jacobi iteration of :func:`horn_schunck` (``levels=1``) minimises.
 
     .. math::
 
-        E = \\sum_p (I_x u_p + I_y v_p + I_t)^2
-            + \\frac{\\alpha^2}{2} \\sum_p \\sum_q w_{pq} \\left[(u_p - u_q)^2 + (v_p - v_q)^2\\right]
+        E = \sum_p (I_x u_p + I_y v_p + I_t)^2
+            + \frac{\alpha^2}{2} \sum_p \sum_q w_{pq} \left[(u_p - u_q)^2 + (v_p - v_q)^2\right]
 
     with the derivatives of :func:`hs_derivatives` and the weights ``w`` of
     :data:`HS_AVERAGE_KERNEL` (its gradient vanishes exactly where the Jacobi update
@@ -174,57 +165,13 @@ def horn_schunck_energy(I1, I2, U, V, alpha) -> float:
     float
     """
     Ix, Iy, It = hs_derivatives(I1, I2)
-    U = _as_frame(U, "U")
-    V = _as_frame(V, "V")
+    U = as_float_image(U, "U")
+    V = as_float_image(V, "V")
     same_shape(Ix, U, "I1", "U")
     same_shape(U, V, "U", "V")
     alpha = check_number(alpha, "alpha", low=0, low_inclusive=False)
     data = float(np.sum((Ix * U + Iy * V + It) ** 2))
     return data + 0.5 * alpha ** 2 * (_smoothness(U) + _smoothness(V))
-
-
-def warp(image, U, V, *, order: int = 1, fill=np.nan):
-    """Backward warping: sample ``image`` at ``(x + U, y + V)``.
-
-    ``warp(I2, U, V)`` brings the second frame back onto the first: where the flow is
-    right, the result equals ``I1`` (up to occlusions and lighting changes), so
-    ``warp(I2, U, V) - I1`` is the error image.
-
-    Parameters
-    ----------
-    image : ndarray (H, W)
-        The image to sample (for example the second frame).
-    U, V : ndarray (H, W)
-        The flow along x and y, defined on the grid of the result.
-    order : int
-        Spline order of the interpolation: 1 bilinear (default), 3 bicubic.
-    fill : float
-        Value for points that fall outside the image (NaN by default; ``None`` repeats
-        the border).
-
-    Returns
-    -------
-    ndarray (H, W), float64
-    """
-    image = _as_frame(image, "image")
-    U = as_image(U, "U", ndim=(2,))
-    V = as_image(V, "V", ndim=(2,))
-    same_shape(U, V, "U", "V")
-    same_shape(image, U, "image", "U")
-    if order not in (0, 1, 3):
-        raise ValueError(f"order must be 0, 1 or 3, got {order!r}")
-    return _warp(image, U.astype(np.float64), V.astype(np.float64), order, fill)
-
-
-def _warp(image, U, V, order, fill):
-    height, width = image.shape
-    ys, xs = np.mgrid[0:height, 0:width].astype(np.float64)
-    rows, cols = ys + V, xs + U
-    out = ndimage.map_coordinates(image, [rows, cols], order=order, mode="nearest", prefilter=order > 1)
-    if fill is not None:
-        outside = (rows < 0) | (rows > height - 1) | (cols < 0) | (cols > width - 1) | ~np.isfinite(rows + cols)
-        out[outside] = fill
-    return out
 
 
 def remove_local_mean(image, sigma: float = 2.0):
@@ -254,7 +201,7 @@ def remove_local_mean(image, sigma: float = 2.0):
        TV-L1 Optical Flow", Statistical and Geometrical Approaches to Visual Motion
        Analysis, LNCS 5604, 2009.
     """
-    image = _as_frame(image, "image")
+    image = as_float_image(image, "image")
     sigma = check_number(sigma, "sigma", low=0, low_inclusive=False)
     return image - cv2.GaussianBlur(image, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE)
 
@@ -322,9 +269,9 @@ def hs_iterate(Ix, Iy, It, alpha: float = 5.0, num_iter: int = 100, *, U0=None, 
     -------
     U, V : ndarray (H, W), float64
     """
-    Ix = _as_frame(Ix, "Ix")
-    Iy = _as_frame(Iy, "Iy")
-    It = _as_frame(It, "It")
+    Ix = as_float_image(Ix, "Ix")
+    Iy = as_float_image(Iy, "Iy")
+    It = as_float_image(It, "It")
     same_shape(Ix, Iy, "Ix", "Iy")
     same_shape(Ix, It, "Ix", "It")
     alpha = check_number(alpha, "alpha", low=0, low_inclusive=False)
@@ -349,8 +296,8 @@ def _initial_flow(U0, V0, shape):
         raise ValueError("U0 and V0 must be given together (a warm start needs both components)")
     if U0 is None:
         return np.zeros(shape), np.zeros(shape)
-    U0 = _as_frame(U0, "U0")
-    V0 = _as_frame(V0, "V0")
+    U0 = as_float_image(U0, "U0")
+    V0 = as_float_image(V0, "V0")
     if U0.shape != shape:
         raise ValueError(f"U0 must have the frames' shape {shape}, got {U0.shape}")
     same_shape(U0, V0, "U0", "V0")
@@ -360,16 +307,16 @@ def _initial_flow(U0, V0, shape):
 def horn_schunck(I1, I2, alpha: float = 5.0, num_iter: int = 100, levels=1, *, warps: int = 3,
                  median_size: int = 5, scale: float = 0.65, U0=None, V0=None, tol: float = 0.0,
                  callback: Callable | None = None, dtype=np.float32):
-    """Dense optical flow by the method of Horn & Schunck (1981), optionally coarse to fine.
+    r"""Dense optical flow by the method of Horn & Schunck (1981), optionally coarse to fine.
 
     With ``levels=1`` this is the paper's method: the derivative estimates of
     :func:`hs_derivatives`, then ``num_iter`` Jacobi iterations
 
     .. math::
 
-        u \\leftarrow \\bar u - I_x \\frac{I_x \\bar u + I_y \\bar v + I_t}{\\alpha^2 + I_x^2 + I_y^2},
-        \\qquad
-        v \\leftarrow \\bar v - I_y \\frac{I_x \\bar u + I_y \\bar v + I_t}{\\alpha^2 + I_x^2 + I_y^2}
+        u \leftarrow \bar u - I_x \frac{I_x \bar u + I_y \bar v + I_t}{\alpha^2 + I_x^2 + I_y^2},
+        \qquad
+        v \leftarrow \bar v - I_y \frac{I_x \bar u + I_y \bar v + I_t}{\alpha^2 + I_x^2 + I_y^2}
 
     from ``(U0, V0)`` (zero by default), with the weighted average of :func:`hs_average`.
     It assumes motions below about one pixel.
@@ -437,8 +384,8 @@ def horn_schunck(I1, I2, alpha: float = 5.0, num_iter: int = 100, levels=1, *, w
     >>> U, V = horn_schunck(frame1, frame2)                     # doctest: +SKIP
     >>> U, V = horn_schunck(frame1, frame2, levels="auto")      # large motions
     """
-    I1 = _as_frame(I1, "I1")
-    I2 = _as_frame(I2, "I2")
+    I1 = as_float_image(I1, "I1")
+    I2 = as_float_image(I2, "I2")
     same_shape(I1, I2, "I1", "I2")
     alpha = check_number(alpha, "alpha", low=0, low_inclusive=False)
     num_iter = check_positive_int(num_iter, "num_iter", minimum=0)
@@ -463,40 +410,17 @@ def horn_schunck(I1, I2, alpha: float = 5.0, num_iter: int = 100, levels=1, *, w
         Ix, Iy, It = (d.astype(dtype) for d in hs_derivatives(I1, I2))
         U, V, _ = _jacobi(Ix, Iy, It, alpha, num_iter, U, V, tol, callback)
     else:
-        U, V = _coarse_to_fine(I1.astype(dtype), I2.astype(dtype), alpha, num_iter, levels, warps,
-                               median_size, scale, U.astype(dtype), V.astype(dtype), tol)
+        solver = partial(_warped_horn_schunck, alpha=alpha, num_iter=num_iter, warps=warps,
+                         median_size=median_size, tol=tol)
+        U, V = coarse_to_fine(I1.astype(dtype), I2.astype(dtype), solver, levels - 1, scale,
+                              U.astype(dtype), V.astype(dtype))
     return U.astype(np.float64), V.astype(np.float64)
 
 
 # --------------------------------------------------------------------------- coarse to fine
 
-def _pyramid(image, levels, scale):
-    """Gaussian pyramid, finest first. The blur before each reduction avoids aliasing."""
-    sigma = 1.0 / np.sqrt(2.0 * scale)
-    pyramid = [image]
-    for _ in range(levels - 1):
-        previous = pyramid[-1]
-        height, width = previous.shape
-        size = (max(1, int(round(width * scale))), max(1, int(round(height * scale))))
-        blurred = cv2.GaussianBlur(previous, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE)
-        pyramid.append(cv2.resize(blurred, size, interpolation=cv2.INTER_LINEAR))
-    return pyramid
-
-
-def _resize_flow(U, V, shape):
-    height, width = shape
-    if U.shape == shape:
-        return U, V
-    factor_x, factor_y = width / U.shape[1], height / U.shape[0]
-    U = cv2.resize(U, (width, height), interpolation=cv2.INTER_LINEAR) * factor_x
-    V = cv2.resize(V, (width, height), interpolation=cv2.INTER_LINEAR) * factor_y
-    return U, V
-
-
-def _central_gradient(image):
-    gx = cv2.filter2D(image, -1, _CENTRAL_5, borderType=cv2.BORDER_REPLICATE)
-    gy = cv2.filter2D(image, -1, _CENTRAL_5.T, borderType=cv2.BORDER_REPLICATE)
-    return gx, gy
+def _gradient(image):
+    return five_point_derivative(image, axis=1, border="replicate"), five_point_derivative(image, axis=0, border="replicate")
 
 
 def _median(U, size):
@@ -505,16 +429,12 @@ def _median(U, size):
     return cv2.medianBlur(U.astype(np.float32), size).astype(U.dtype)
 
 
-def _coarse_to_fine(I1, I2, alpha, num_iter, levels, warps, median_size, scale, U, V, tol):
-    first, second = _pyramid(I1, levels, scale), _pyramid(I2, levels, scale)
-    U, V = _resize_flow(U, V, first[-1].shape)  # a warm start, brought to the coarsest level
-    for level in range(levels - 1, -1, -1):
-        J1, J2 = first[level], second[level]
-        U, V = _resize_flow(U, V, J1.shape)
-        gradient1 = _central_gradient(J1)
-        for _ in range(warps):
-            U, V = _warp_step(J1, J2, gradient1, U, V, alpha, num_iter, tol)
-            U, V = _median(U, median_size), _median(V, median_size)
+def _warped_horn_schunck(J1, J2, U, V, *, alpha, num_iter, warps, median_size, tol):
+    """The solver of one pyramid level: ``warps`` times, a warp, Jacobi iterations, a median filter."""
+    gradient1 = _gradient(J1)
+    for _ in range(warps):
+        U, V = _warp_step(J1, J2, gradient1, U, V, alpha, num_iter, tol)
+        U, V = _median(U, median_size), _median(V, median_size)
     return U, V
 
 
@@ -530,7 +450,7 @@ def _warp_step(J1, J2, gradient1, U, V, alpha, num_iter, tol):
     J2w = _warp(J2, U, V, 3, None)
     ys, xs = np.mgrid[0:height, 0:width]
     inside = (xs + U >= 0) & (xs + U <= width - 1) & (ys + V >= 0) & (ys + V <= height - 1)
-    gx2, gy2 = _central_gradient(J2w)
+    gx2, gy2 = _gradient(J2w)
     # derivatives averaged over the first and the warped second frame; none outside the image
     Ix = 0.5 * (gradient1[0] + gx2) * inside
     Iy = 0.5 * (gradient1[1] + gy2) * inside

@@ -1,18 +1,18 @@
-"""Lucas-Kanade optical flow (unit 3): the notes' pseudocode, vectorized, iterated and pyramidal.
+r"""Lucas-Kanade optical flow (unit 3): the notes' pseudocode, vectorized, iterated and pyramidal.
 
 Lucas and Kanade assume that the flow (u, v) is constant over a small window around
 each pixel. Every pixel i of the window gives one optical flow constraint
 (brightness constancy, linearised)
 
-.. math:: I_x(p_i)\\,u + I_y(p_i)\\,v = -I_t(p_i),
+.. math:: I_x(p_i)\,u + I_y(p_i)\,v = -I_t(p_i),
 
 so a window of n pixels gives an over-determined system :math:`A d = b` with
 :math:`A = [I_x, I_y]` (n x 2), :math:`b = -I_t` (n) and :math:`d = (u, v)`. Its least-squares
 solution solves the 2 x 2 normal equations
 
-.. math:: \\frac{1}{n} A^T A \\, d = \\frac{1}{n} A^T b, \\qquad
-   \\frac{1}{n} A^T A = \\begin{pmatrix} \\overline{I_x^2} & \\overline{I_x I_y} \\\\
-   \\overline{I_x I_y} & \\overline{I_y^2} \\end{pmatrix},
+.. math:: \frac{1}{n} A^T A \, d = \frac{1}{n} A^T b, \qquad
+   \frac{1}{n} A^T A = \begin{pmatrix} \overline{I_x^2} & \overline{I_x I_y} \\
+   \overline{I_x I_y} & \overline{I_y^2} \end{pmatrix},
 
 where the bar is the mean over the window. The system is only trustworthy when the
 smaller eigenvalue of :math:`A^T A / n` is large (Shi and Tomasi's test): it is zero on
@@ -34,10 +34,11 @@ Barron et al. [5]_ (``derivative="five-point", gradient_of="mean"``): the five-p
 central difference underestimates the gradient of fine texture, so the flow comes out too
 large), and spatial gradients of the mean of the two frames, taken at the instant half-way
 between them, where :math:`I_t = I_2 - I_1` is centred too (this cancels the error of second
-order in the displacement). Together they lower the error of a single step on every generated
-sequence of the course, from 4 % (the sinusoid, beyond one step's range) to a factor of four
-(the 640 x 480 translation of ``benchmarks/bench_lucas_kanade.py``). The defaults stay the
-pseudocode's, so that the vectorized function equals the loop.
+order in the displacement). ``benchmarks/REPORT.md`` measures both gradients side by side.
+The defaults stay the pseudocode's, so that the vectorized function equals the loop.
+
+The pyramid, the warp and the five-point derivative are shared with Horn-Schunck: see
+:mod:`motionlab.flow._coarse_to_fine`.
 
 References
 ----------
@@ -56,10 +57,14 @@ References
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 from scipy import ndimage
 
-from .._validate import as_image, check_finite, check_number, check_odd_int, check_positive_int, same_shape
+from .._validate import as_float_image, as_image, check_number, check_odd_int, check_positive_int, same_shape
+from ._coarse_to_fine import (central_difference, coarse_to_fine, five_point_derivative, gaussian_pyramid, sample,
+                              warp)
 
 __all__ = [
     "compute_gradients",
@@ -68,8 +73,6 @@ __all__ = [
     "lucas_kanade_optical_flow",
     "lucas_kanade",
     "structure_tensor_min_eigenvalue",
-    "gaussian_pyramid",
-    "warp_image",
     "iterative_lucas_kanade",
     "pyramidal_lucas_kanade",
     "forward_backward_check",
@@ -82,14 +85,9 @@ __all__ = [
 DEFAULT_MIN_EIGENVALUE = 1.0
 
 
-def _as_float_image(image, name: str) -> np.ndarray:
-    image = check_finite(as_image(image, name, ndim=(2,)), name)
-    return image.astype(np.float64, copy=False)
-
-
 def _pair(I1, I2) -> tuple[np.ndarray, np.ndarray]:
-    I1 = _as_float_image(I1, "I1")
-    I2 = _as_float_image(I2, "I2")
+    I1 = as_float_image(I1, "I1")
+    I2 = as_float_image(I2, "I2")
     same_shape(I1, I2, "I1", "I2")
     return I1, I2
 
@@ -111,8 +109,8 @@ def compute_gradients(image):
         last column (row) use one-sided differences, as ``np.gradient``; an axis of length 1
         has zero derivative.
     """
-    image = _as_float_image(image, "image")
-    return _central_difference(image, axis=1), _central_difference(image, axis=0)
+    image = as_float_image(image, "image")
+    return central_difference(image, axis=1), central_difference(image, axis=0)
 
 
 #: The spatial derivatives the dense functions accept, and the frames they can be taken of.
@@ -127,18 +125,7 @@ def _flow_gradients(I1, I2, derivative: str, gradient_of: str):
     image = I1 if gradient_of == "first" else 0.5 * (I1 + I2)
     if derivative == "central":
         return compute_gradients(image)
-    return _five_point_difference(image, axis=1), _five_point_difference(image, axis=0)
-
-
-def _five_point_difference(image: np.ndarray, axis: int) -> np.ndarray:
-    """(I[x-2] - 8 I[x-1] + 8 I[x+1] - I[x+2]) / 12; central differences within 2 pixels of the border."""
-    grad = _central_difference(image, axis)
-    if image.shape[axis] < 5:
-        return grad
-    a = np.moveaxis(image, axis, 0)
-    g = np.moveaxis(grad, axis, 0)
-    g[2:-2] = (a[:-4] - 8.0 * a[1:-3] + 8.0 * a[3:-1] - a[4:]) / 12.0
-    return grad
+    return five_point_derivative(image, axis=1), five_point_derivative(image, axis=0)
 
 
 def _check_gradient_options(derivative, gradient_of) -> None:
@@ -146,18 +133,6 @@ def _check_gradient_options(derivative, gradient_of) -> None:
         raise ValueError(f"derivative must be one of {', '.join(map(repr, DERIVATIVES))}; got {derivative!r}")
     if gradient_of not in GRADIENT_OF:
         raise ValueError(f"gradient_of must be one of {', '.join(map(repr, GRADIENT_OF))}; got {gradient_of!r}")
-
-
-def _central_difference(image: np.ndarray, axis: int) -> np.ndarray:
-    grad = np.zeros_like(image)
-    if image.shape[axis] < 2:
-        return grad
-    a = np.moveaxis(image, axis, 0)
-    g = np.moveaxis(grad, axis, 0)
-    g[1:-1] = (a[2:] - a[:-2]) / 2.0
-    g[0] = a[1] - a[0]
-    g[-1] = a[-1] - a[-2]
-    return grad
 
 
 def extract_local_region(image, x, y, window_size):
@@ -290,7 +265,7 @@ def structure_tensor_min_eigenvalue(image, window_size: int = 15):
 
     Returns an (H, W) float64 array, NaN within ``window_size // 2`` of the border.
     """
-    image = _as_float_image(image, "image")
+    image = as_float_image(image, "image")
     window_size = check_odd_int(window_size, "window_size", minimum=3)
     Ix, Iy = compute_gradients(image)
     a, b, c = _window_means([Ix * Ix, Ix * Iy, Iy * Iy], window_size)
@@ -301,14 +276,14 @@ def structure_tensor_min_eigenvalue(image, window_size: int = 15):
 
 def lucas_kanade(I1, I2, window_size: int = 15, min_eigenvalue: float = DEFAULT_MIN_EIGENVALUE,
                  sigma: float = 0.0, derivative: str = "central", gradient_of: str = "first"):
-    """Dense Lucas-Kanade flow, every pixel at once.
+    r"""Dense Lucas-Kanade flow, every pixel at once.
 
     The window sums of the pseudocode are box filters of :math:`I_x^2, I_x I_y, I_y^2, I_x I_t,
     I_y I_t`; the 2 x 2 normal equations are then solved in closed form at every pixel:
 
-    .. math:: u = \\frac{-\\overline{I_y^2}\\,\\overline{I_x I_t} + \\overline{I_x I_y}\\,\\overline{I_y I_t}}{D},
-       \\quad v = \\frac{-\\overline{I_x^2}\\,\\overline{I_y I_t} + \\overline{I_x I_y}\\,\\overline{I_x I_t}}{D},
-       \\quad D = \\overline{I_x^2}\\,\\overline{I_y^2} - \\overline{I_x I_y}^2.
+    .. math:: u = \frac{-\overline{I_y^2}\,\overline{I_x I_t} + \overline{I_x I_y}\,\overline{I_y I_t}}{D},
+       \quad v = \frac{-\overline{I_x^2}\,\overline{I_y I_t} + \overline{I_x I_y}\,\overline{I_x I_t}}{D},
+       \quad D = \overline{I_x^2}\,\overline{I_y^2} - \overline{I_x I_y}^2.
 
     With the defaults (``sigma=0``, the pseudocode's gradients) it equals
     :func:`lucas_kanade_optical_flow` (the loop) to rounding. ``derivative="five-point",
@@ -367,62 +342,7 @@ def _solve_dense(Ix, Iy, It, window_size, min_eigenvalue):
     return U, V, reliable
 
 
-# --------------------------------------------------------------------------- warping and pyramids
-
-_PYRAMID_KERNEL = np.array([1.0, 4.0, 6.0, 4.0, 1.0]) / 16.0
-
-
-def gaussian_pyramid(image, levels: int):
-    """Gaussian pyramid: level 0 is the image, each next level is blurred with the 5-tap binomial
-    kernel [1 4 6 4 1]/16 (Burt and Adelson) and subsampled by 2, as ``cv2.pyrDown`` (mirrored border).
-    Returns a list of levels + 1 arrays."""
-    image = _as_float_image(image, "image")
-    levels = check_positive_int(levels, "levels", minimum=0)
-    pyramid = [image]
-    for _ in range(levels):
-        blurred = ndimage.convolve1d(pyramid[-1], _PYRAMID_KERNEL, axis=0, mode="mirror")
-        blurred = ndimage.convolve1d(blurred, _PYRAMID_KERNEL, axis=1, mode="mirror")
-        pyramid.append(blurred[::2, ::2])
-    return pyramid
-
-
-def _bilinear(image: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Sample ``image`` at float positions (x, y) by bilinear interpolation, clamped to the border."""
-    return _bilinear_many([image], x, y)[0]
-
-
-def _bilinear_many(images, x: np.ndarray, y: np.ndarray) -> list[np.ndarray]:
-    """:func:`_bilinear` for several images of one shape at the same positions (weights computed once)."""
-    rows, cols = images[0].shape
-    x = np.clip(x, 0.0, cols - 1.0)
-    y = np.clip(y, 0.0, rows - 1.0)
-    x0 = np.minimum(x.astype(np.intp), max(cols - 2, 0))  # x >= 0, so truncation is floor
-    y0 = np.minimum(y.astype(np.intp), max(rows - 2, 0))
-    fx, fy = x - x0, y - y0
-    i00 = y0 * cols + x0
-    step_x = np.where(x0 + 1 < cols, 1, 0)
-    step_y = np.where(y0 + 1 < rows, cols, 0)
-    w00, w01 = (1 - fx) * (1 - fy), fx * (1 - fy)
-    w10, w11 = (1 - fx) * fy, fx * fy
-    out = []
-    for image in images:
-        flat = image.ravel()
-        out.append(flat[i00] * w00 + flat[i00 + step_x] * w01 + flat[i00 + step_y] * w10
-                   + flat[i00 + step_x + step_y] * w11)
-    return out
-
-
-def warp_image(image, U, V):
-    """``image`` sampled at ``(x + U, y + V)`` (bilinear, border clamped): the second frame pulled back
-    onto the first by the flow. Returns (H, W) float64."""
-    image = _as_float_image(image, "image")
-    U = np.asarray(U, dtype=np.float64)
-    V = np.asarray(V, dtype=np.float64)
-    if U.shape != image.shape or V.shape != image.shape:
-        raise ValueError(f"U and V must have the image's shape {image.shape}, got {U.shape} and {V.shape}")
-    ys, xs = np.indices(image.shape, dtype=np.float64)
-    return _bilinear(image, xs + np.nan_to_num(U), ys + np.nan_to_num(V))
-
+# --------------------------------------------------------------------------- coarse to fine
 
 def _fill_unreliable(U, V, reliable, size):
     """Replace unreliable estimates by the mean of the reliable ones in the ``size`` x ``size`` box
@@ -480,37 +400,30 @@ def iterative_lucas_kanade(I1, I2, window_size: int = 15, levels: int = 0, itera
     if sigma > 0:
         I1 = ndimage.gaussian_filter(I1, sigma, mode="nearest")
         I2 = ndimage.gaussian_filter(I2, sigma, mode="nearest")
-    pyr1, pyr2 = gaussian_pyramid(I1, levels), gaussian_pyramid(I2, levels)
-    U = np.zeros(pyr1[-1].shape)
-    V = np.zeros(pyr1[-1].shape)
-    for level in range(levels, -1, -1):
-        J1, J2 = pyr1[level], pyr2[level]
-        if U.shape != J1.shape:
-            U, V = (2.0 * _upsample(F, J1.shape) for F in (U, V))
-        for step in range(iterations):
-            # Linearise around the current flow (U0, V0) and solve for the whole flow, not an
-            # increment: Ix u + Iy v = -(J2(x + U0) - J1 - Ix U0 - Iy V0). The window sums then
-            # average U0 too, so per-pixel noise in the guess is not carried from warp to warp.
-            first = level == levels and step == 0
-            J2_warped = J2 if first else warp_image(J2, U, V)  # the first guess is zero: no warp
-            if step == 0 or gradient_of == "mean":
-                Ix, Iy = _flow_gradients(J1, J2_warped, derivative, gradient_of)
-            It = J2_warped - J1 - Ix * U - Iy * V
-            U_new, V_new, reliable = _solve_dense(Ix, Iy, It, window_size, min_eigenvalue)
-            U, V = np.where(reliable, U_new, U), np.where(reliable, V_new, V)
-            if level > 0 or step < iterations - 1:  # the next warp needs a guess everywhere
-                U, V = _fill_unreliable(U, V, reliable, 2 * window_size + 1)
-    U = np.where(reliable, U, np.nan)
-    V = np.where(reliable, V, np.nan)
-    return U, V
+    solver = partial(_warped_lucas_kanade, window_size=window_size, iterations=iterations,
+                     min_eigenvalue=min_eigenvalue, derivative=derivative, gradient_of=gradient_of)
+    U, V, reliable = coarse_to_fine(I1, I2, solver, levels)
+    return np.where(reliable, U, np.nan), np.where(reliable, V, np.nan)
 
 
-def _upsample(F: np.ndarray, shape) -> np.ndarray:
-    """Bilinear upsampling of a coarse field to ``shape`` (pixel centres aligned as in pyrDown)."""
-    ys = np.arange(shape[0], dtype=np.float64) / 2.0
-    xs = np.arange(shape[1], dtype=np.float64) / 2.0
-    X, Y = np.meshgrid(xs, ys)
-    return _bilinear(F, X, Y)
+def _warped_lucas_kanade(J1, J2, U, V, *, window_size, iterations, min_eigenvalue, derivative, gradient_of):
+    """The solver of one pyramid level: ``iterations`` warps from the guess (U, V).
+
+    Returns the flow with every pixel filled (the next level needs a guess everywhere) and the
+    mask of the pixels whose last system was reliable.
+    """
+    for step in range(iterations):
+        # Linearise around the current flow (U0, V0) and solve for the whole flow, not an
+        # increment: Ix u + Iy v = -(J2(x + U0) - J1 - Ix U0 - Iy V0). The window sums then
+        # average U0 too, so per-pixel noise in the guess is not carried from warp to warp.
+        J2_warped = warp(J2, U, V, fill=None)
+        if step == 0 or gradient_of == "mean":
+            Ix, Iy = _flow_gradients(J1, J2_warped, derivative, gradient_of)
+        It = J2_warped - J1 - Ix * U - Iy * V
+        U_new, V_new, reliable = _solve_dense(Ix, Iy, It, window_size, min_eigenvalue)
+        U, V = np.where(reliable, U_new, U), np.where(reliable, V_new, V)
+        U, V = _fill_unreliable(U, V, reliable, 2 * window_size + 1)
+    return U, V, reliable
 
 
 # --------------------------------------------------------------------------- sparse pyramidal tracker
@@ -530,12 +443,12 @@ def _as_points(points) -> tuple[np.ndarray, tuple]:
 
 def pyramidal_lucas_kanade(I1, I2, points, window_size: int = 15, levels: int = 2, iterations: int = 10,
                            epsilon: float = 0.03, min_eigenvalue: float = DEFAULT_MIN_EIGENVALUE):
-    """Track points from ``I1`` to ``I2`` with Bouguet's pyramidal Lucas-Kanade.
+    r"""Track points from ``I1`` to ``I2`` with Bouguet's pyramidal Lucas-Kanade.
 
     At each level L (coarsest first) the window around the point p / 2^L in the first frame is
     fixed; the displacement d is refined by Newton steps
-    :math:`\\delta = (A^T A)^{-1} A^T (-I_t)`, with :math:`I_t = J(p + g + d) - I(p)` sampled
-    bilinearly, until :math:`|\\delta| < \\epsilon` or ``iterations`` steps; the result,
+    :math:`\delta = (A^T A)^{-1} A^T (-I_t)`, with :math:`I_t = J(p + g + d) - I(p)` sampled
+    bilinearly, until :math:`|\delta| < \epsilon` or ``iterations`` steps; the result,
     doubled, is the guess g for the next finer level. The defaults are the notes'
     ``winSize=(15, 15)``, ``maxLevel=2`` and criteria (EPS | COUNT, 10, 0.03).
 
@@ -589,7 +502,7 @@ def pyramidal_lucas_kanade(I1, I2, points, window_size: int = 15, levels: int = 
         rows_l, cols_l = J1.shape
         inside = ((wx >= 0) & (wx <= cols_l - 1) & (wy >= 0) & (wy <= rows_l - 1)).astype(np.float64)
         count = np.maximum(inside.sum(1), 1.0)
-        T, gx, gy = _bilinear_many([J1, Ix, Iy], wx, wy)
+        T, gx, gy = (sample(J, wx, wy) for J in (J1, Ix, Iy))
         gx, gy = gx * inside, gy * inside
         a, b, c = (gx * gx).sum(1) / count, (gx * gy).sum(1) / count, (gy * gy).sum(1) / count
         det = a * c - b * b
@@ -605,7 +518,7 @@ def pyramidal_lucas_kanade(I1, I2, points, window_size: int = 15, levels: int = 
             shift = guess[k] + d[k]
             qx, qy = wx[k] + shift[:, :1], wy[k] + shift[:, 1:]
             seen = (qx >= 0) & (qx <= cols_l - 1) & (qy >= 0) & (qy <= rows_l - 1)
-            It = np.where(seen, _bilinear(J2, qx, qy) - T[k], 0.0)
+            It = np.where(seen, sample(J2, qx, qy) - T[k], 0.0)
             bx, by = -(gx[k] * It).sum(1) / count[k], -(gy[k] * It).sum(1) / count[k]
             step = np.column_stack([(c[k] * bx - b[k] * by) / det[k], (a[k] * by - b[k] * bx) / det[k]])
             d[k] += step
