@@ -175,22 +175,19 @@ def test_missing_measurements_none_and_nan_match_filterpy(seed):
 
 
 @pytest.mark.parametrize("dim, q, r", [(1, 0.1, 0.5), (2, 0.1, 4.0), (2, 1e-3, 50.0), (2, 5.0, 0.01)])
-def test_steady_state_shortcut_matches_the_plain_loop_and_filterpy(dim, q, r):
-    """Long runs take the steady-state path (a prefix scan); it must agree with the step-by-step filter."""
+def test_long_runs_with_gaps_equal_filterpy(dim, q, r):
+    """Thousands of steps, the covariance converged, 2 % of the measurements missing."""
     rng = np.random.default_rng(20)
     F, H, Q, R = kalman.constant_velocity_model(dim, 0.5, process_var=q, measurement_var=r)
     T = 3000
     Z = rng.normal(scale=3, size=(T, dim)).cumsum(axis=0)
     Z[rng.random(T) < 0.02] = np.nan
     x0, P0 = np.zeros(2 * dim), 100 * np.eye(2 * dim)
-    fast = kalman.batch_filter(Z, F, H, Q, R, x0, P0)
-    plain = kalman.batch_filter(Z, F, H, Q, R, x0, P0, steady_rtol=0)
-    scale = np.abs(plain.x).max()
-    np.testing.assert_allclose(fast.x, plain.x, rtol=0, atol=1e-11 * scale)
-    np.testing.assert_allclose(fast.P, plain.P, rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(fast.innovation, plain.innovation, rtol=0, atol=1e-11 * scale)
+    result = kalman.batch_filter(Z, F, H, Q, R, x0, P0)
     fp = filterpy_filter(list(Z), F, H, Q, R, x0, P0)
-    np.testing.assert_allclose(fast.x, fp["x"], rtol=0, atol=1e-10 * scale)
+    scale = np.abs(fp["x"]).max()
+    np.testing.assert_allclose(result.x, fp["x"], rtol=0, atol=1e-10 * scale)
+    np.testing.assert_allclose(result.P, fp["P"], rtol=1e-9, atol=1e-9)
 
 
 def test_kalman_filter_class_steps_equal_the_batch_filter_and_filterpy():
@@ -432,9 +429,9 @@ def test_type_and_value_errors_name_the_argument():
     F, H, Q, R = kalman.constant_velocity_model(1)
     with pytest.raises(TypeError, match=r"x must be a number or an array"):
         kalman.predict("state", np.eye(2), F, Q)
-    with pytest.raises(TypeError, match=r"measurement must be a number"):
+    with pytest.raises(TypeError, match=r"measurement must be a real number"):
         kalman.update_state(np.zeros(2), np.eye(2), [1.2], 0.5)
-    with pytest.raises(TypeError, match=r"measurement_noise must be a number"):
+    with pytest.raises(TypeError, match=r"measurement_noise must be a real number"):
         kalman.update_state(np.zeros(2), np.eye(2), 1.2, np.eye(1))
     with pytest.raises(ValueError, match=r"x must hold finite values"):
         kalman.predict([np.nan, 0], np.eye(2), F, Q)
@@ -442,8 +439,8 @@ def test_type_and_value_errors_name_the_argument():
         kalman.constant_velocity_model(3)
     with pytest.raises(ValueError, match=r"dt must be > 0"):
         kalman.discrete_white_noise(0.0)
-    with pytest.raises(ValueError, match=r"steady_rtol must be a number >= 0"):
-        kalman.batch_filter([1.0], F, H, Q, R, [0, 0], np.eye(2), steady_rtol=-1)
+    with pytest.raises(ValueError, match=r"measurement_noise must be >= 0"):
+        kalman.update_state(np.zeros(2), np.eye(2), 1.2, -0.5)
     with pytest.raises(ValueError, match=r"measurements must not be empty"):
         kalman.batch_filter([], F, H, Q, R, [0, 0], np.eye(2))
     with pytest.raises(ValueError, match=r"probability must be < 1"):

@@ -1,16 +1,16 @@
-"""The linear Kalman filter, its batch form, the Rauch-Tung-Striebel smoother and consistency tests.
+r"""The linear Kalman filter, its batch form, the Rauch-Tung-Striebel smoother and consistency tests.
 
 The filter keeps a Gaussian belief about a state ``x`` (mean, shape ``(n,)``) with
 covariance ``P`` (``(n, n)``) and alternates two steps:
 
 predict (time update)
-    .. math:: \\bar x = F x, \\qquad \\bar P = F P F^\\top + Q
+    .. math:: \bar x = F x, \qquad \bar P = F P F^\top + Q
 
 update (measurement update, correction)
     .. math::
-        y = z - H \\bar x, \\quad S = H \\bar P H^\\top + R, \\quad K = \\bar P H^\\top S^{-1},
+        y = z - H \bar x, \quad S = H \bar P H^\top + R, \quad K = \bar P H^\top S^{-1},
 
-        x = \\bar x + K y, \\quad P = (I - K H) \\bar P (I - K H)^\\top + K R K^\\top
+        x = \bar x + K y, \quad P = (I - K H) \bar P (I - K H)^\top + K R K^\top
 
 The covariance update is written in Joseph form: it equals ``(I - K H) P`` for the
 optimal gain, but stays symmetric and positive semi-definite under round-off.
@@ -38,10 +38,11 @@ References
 
 from __future__ import annotations
 
-import numbers
 from typing import NamedTuple
 
 import numpy as np
+
+from ._validate import check_number, check_positive_int
 
 __all__ = [
     "NOTES_F",
@@ -139,7 +140,7 @@ def _model(n, F=None, Q=None, H=None, R=None):
 # --------------------------------------------------------------------------- the two steps
 
 def predict(x, P, F, Q):
-    """The prediction (time update): :math:`\\bar x = F x`, :math:`\\bar P = F P F^\\top + Q`.
+    r"""The prediction (time update): :math:`\bar x = F x`, :math:`\bar P = F P F^\top + Q`.
 
     Parameters
     ----------
@@ -165,17 +166,25 @@ def predict(x, P, F, Q):
     """
     x, P, n = _state(x, P)
     model = _model(n, F=F, Q=Q)
-    F, Q = model["F"], model["Q"]
-    return F @ x, F @ P @ F.T + Q
+    return _predict(x, P, model["F"], model["Q"])
+
+
+def _predict(x, P, F, Q):
+    """:func:`predict` without the checks; ``x`` (..., n) and ``P`` (..., n, n) may be stacks (the smoother's)."""
+    # x = F x  (written x F^T so that a stack of states, one per row, works too)
+    x = x @ F.T
+    # P = F P F^T + Q
+    P = F @ P @ F.T + Q
+    return x, P
 
 
 def update(x, P, z, H, R):
-    """The measurement update (correction), covariance in Joseph form.
+    r"""The measurement update (correction), covariance in Joseph form.
 
     .. math::
-        y = z - H \\bar x, \\quad S = H \\bar P H^\\top + R, \\quad K = \\bar P H^\\top S^{-1}
+        y = z - H \bar x, \quad S = H \bar P H^\top + R, \quad K = \bar P H^\top S^{-1}
 
-        x = \\bar x + K y, \\quad P = (I - K H) \\bar P (I - K H)^\\top + K R K^\\top
+        x = \bar x + K y, \quad P = (I - K H) \bar P (I - K H)^\top + K R K^\top
 
     Parameters
     ----------
@@ -204,13 +213,27 @@ def update(x, P, z, H, R):
 
 
 def _update(x, P, z, H, R):
-    PHt = P @ H.T
-    S = H @ PHt + R
-    K = np.linalg.solve(S, PHt.T).T  # K = P H^T S^-1, with S symmetric
+    """:func:`update` without the checks; also returns the innovation y, its covariance S and the gain K.
+
+    The one place where S and K are computed.
+    """
+    # y = z - H x
     y = z - H @ x
+    # S = H P H^T + R
+    S = _innovation_covariance(P, H, R)
+    # K = P H^T S^-1, solved as S K^T = H P (S and P are symmetric) rather than by inverting S
+    K = np.linalg.solve(S, H @ P).T
+    # x = x + K y
+    x = x + K @ y
+    # P = (I - K H) P (I - K H)^T + K R K^T  (Joseph form)
     I_KH = np.eye(x.shape[0]) - K @ H
-    P_post = I_KH @ P @ I_KH.T + K @ R @ K.T
-    return x + K @ y, P_post, y, S, K
+    P = I_KH @ P @ I_KH.T + K @ R @ K.T
+    return x, P, y, S, K
+
+
+def _innovation_covariance(P, H, R):
+    # S = H P H^T + R
+    return H @ P @ H.T + R
 
 
 def kf_predict(x, P, F, Q):
@@ -262,11 +285,9 @@ def update_state(state_predict, covariance_predict, measurement, measurement_noi
     covariance_estimate : ndarray (2, 2)
         ``(I - K H) P`` (here in Joseph form; the notes' listing scales the rows of P instead).
     """
-    if isinstance(measurement, (bool, np.bool_)) or not isinstance(measurement, numbers.Real):
-        raise TypeError(f"measurement must be a number, got {type(measurement).__name__}")
-    if isinstance(measurement_noise, (bool, np.bool_)) or not isinstance(measurement_noise, numbers.Real):
-        raise TypeError(f"measurement_noise must be a number (a variance), got {type(measurement_noise).__name__}")
-    return update(state_predict, covariance_predict, [float(measurement)], NOTES_H, [[float(measurement_noise)]])
+    measurement = check_number(measurement, "measurement")
+    measurement_noise = check_number(measurement_noise, "measurement_noise", low=0)
+    return update(state_predict, covariance_predict, [measurement], NOTES_H, [[measurement_noise]])
 
 
 # --------------------------------------------------------------------------- models
@@ -281,12 +302,12 @@ class Model(NamedTuple):
 
 
 def discrete_white_noise(dt: float = 1.0, var: float = 1.0, *, dim: int = 1) -> np.ndarray:
-    """Process noise Q of the discrete white-noise acceleration model.
+    r"""Process noise Q of the discrete white-noise acceleration model.
 
     A random acceleration ``a ~ N(0, var)``, constant over each step of length ``dt``,
     moves position by ``a dt^2 / 2`` and velocity by ``a dt``, so per axis
 
-    .. math:: Q = \\sigma_a^2 \\begin{pmatrix} dt^4/4 & dt^3/2 \\\\ dt^3/2 & dt^2 \\end{pmatrix}
+    .. math:: Q = \sigma_a^2 \begin{pmatrix} dt^4/4 & dt^3/2 \\ dt^3/2 & dt^2 \end{pmatrix}
 
     Parameters
     ----------
@@ -306,10 +327,8 @@ def discrete_white_noise(dt: float = 1.0, var: float = 1.0, *, dim: int = 1) -> 
     ----------
     Bar-Shalom, Li, Kirubarajan (2001), section 6.3.2; filterpy's ``Q_discrete_white_noise(2, dt, var)``.
     """
-    from . import _validate
-
-    dt = _validate.check_number(dt, "dt", low=0, low_inclusive=False)
-    var = _validate.check_number(var, "var", low=0)
+    dt = check_number(dt, "dt", low=0, low_inclusive=False)
+    var = check_number(var, "var", low=0)
     if dim not in (1, 2) or isinstance(dim, bool):
         raise ValueError(f"dim must be 1 or 2, got {dim!r}")
     block = var * np.array([[dt**4 / 4, dt**3 / 2], [dt**3 / 2, dt**2]])
@@ -331,12 +350,10 @@ def constant_velocity_model(dim: int = 1, dt: float = 1.0, *, process_var: float
     Model
         ``(F, H, Q, R)`` with shapes ``(2d, 2d), (d, 2d), (2d, 2d), (d, d)``.
     """
-    from . import _validate
-
     if dim not in (1, 2) or isinstance(dim, bool):
         raise ValueError(f"dim must be 1 or 2, got {dim!r}")
-    dt = _validate.check_number(dt, "dt", low=0, low_inclusive=False)
-    measurement_var = _validate.check_number(measurement_var, "measurement_var", low=0, low_inclusive=False)
+    dt = check_number(dt, "dt", low=0, low_inclusive=False)
+    measurement_var = check_number(measurement_var, "measurement_var", low=0, low_inclusive=False)
     eye = np.eye(dim)
     F = np.block([[eye, dt * eye], [np.zeros((dim, dim)), eye]])
     H = np.hstack([eye, np.zeros((dim, dim))])
@@ -346,7 +363,7 @@ def constant_velocity_model(dim: int = 1, dt: float = 1.0, *, process_var: float
 # --------------------------------------------------------------------------- batch filter
 
 class FilterResult(NamedTuple):
-    """What :func:`filter` and :func:`track` return, one row per step.
+    """What :func:`batch_filter` and :func:`gated_track` return, one row per step.
 
     Attributes
     ----------
@@ -408,13 +425,14 @@ def _measurements(measurements, m: int) -> np.ndarray:
     return Z
 
 
-def batch_filter(measurements, F, H, Q, R, x0, P0, *, steady_rtol: float = 1e-14) -> FilterResult:
-    """Run the Kalman filter over a whole sequence of measurements.
+def batch_filter(measurements, F, H, Q, R, x0, P0) -> FilterResult:
+    r"""Run the Kalman filter over a whole sequence of measurements.
 
     Each step predicts with ``F, Q`` and, if there is a measurement, updates with
     ``H, R`` (Joseph form); a missing measurement (``None`` in a list, or a row of NaN)
     leaves the prediction as the estimate. ``x0, P0`` is the belief before the first
-    step, as in the notes' loop (predict, then update).
+    step, as in the notes' loop (predict, then update). The loop is filterpy's
+    ``batch_filter``: the one-step :func:`predict` and :func:`update`, once per step.
 
     Parameters
     ----------
@@ -424,118 +442,31 @@ def batch_filter(measurements, F, H, Q, R, x0, P0, *, steady_rtol: float = 1e-14
     R : ndarray (m, m)
     x0 : ndarray (n,)
     P0 : ndarray (n, n)
-    steady_rtol : float
-        When two consecutive measured steps predict covariances that differ by at most
-        ``steady_rtol`` times the largest entry, the covariance has converged (to
-        round-off, by default) and the rest of the run of measured steps reuses its
-        gain (see Notes). 0 turns this off: every step computes every equation.
 
     Returns
     -------
     FilterResult
         Filtered and predicted means and covariances, innovations and their covariances.
-
-    Notes
-    -----
-    The covariances and gains do not depend on the measured values, only on which
-    steps have a measurement, and with a time-invariant model they converge to the
-    steady state of the Riccati recursion within tens to hundreds of steps. From
-    there on, while measurements keep coming, the filter is the linear recurrence
-    :math:`x_k = A x_{k-1} + K z_k` with :math:`A = (I - K H) F`, which is evaluated
-    for the whole run at once by a prefix scan (:math:`\\log_2` of the run length
-    vectorized passes). The result matches the step-by-step loop (and filterpy's
-    ``predict(); update(z)`` and ``cv2.KalmanFilter``) to round-off; a missing
-    measurement drops back to the step-by-step loop until the covariance settles again.
     """
     x, P, n = _state(x0, P0)
     model = _model(n, F=F, Q=Q, H=H, R=R)
     F, Q, H, R = model["F"], model["Q"], model["H"], model["R"]
-    if isinstance(steady_rtol, bool) or not isinstance(steady_rtol, numbers.Real) or not steady_rtol >= 0:
-        raise ValueError(f"steady_rtol must be a number >= 0, got {steady_rtol!r}")
     m = H.shape[0]
     Z = _measurements(measurements, m)
     T = Z.shape[0]
     observed = ~np.isnan(Z[:, 0])
-    # next_missing[k]: the first step >= k without a measurement (T if none).
-    missing_at = np.flatnonzero(~observed)
-    next_missing = np.append(missing_at, T)[np.searchsorted(missing_at, np.arange(T + 1))]
-
-    xs = np.empty((T, n))
-    Ps = np.empty((T, n, n))
-    Pps = np.empty((T, n, n))
-    Ft, Ht = F.T.copy(), H.T.copy()
-    eye = np.eye(n)
-    inverse = _small_inverse(m)
-    is_observed = observed.tolist()
-    x_start = x
-    run = 0  # measured steps in a row so far
-    k = 0
-    # The loop holds only the recursion; the predicted means, innovations and their
-    # covariances are recomputed from its output afterwards, vectorized over all steps.
-    while k < T:
-        x = F @ x
-        P = F @ P @ Ft + Q
-        Pps[k] = P
-        if not is_observed[k]:
-            xs[k] = x
-            Ps[k] = P
-            run = 0
-            k += 1
-            continue
-        PHt = P @ Ht
-        K = PHt @ inverse(H @ PHt + R)
-        x = x + K @ (Z[k] - H @ x)
-        I_KH = eye - K @ H
-        P = I_KH @ P @ I_KH.T + K @ R @ K.T
-        xs[k] = x
-        Ps[k] = P
-        run += 1
-        k += 1
-        if steady_rtol > 0 and run >= 2 and run % 4 == 0:
-            change = np.abs(Pps[k - 1] - Pps[k - 2]).max()
-            stop = next_missing[k]
-            if change <= steady_rtol * np.abs(Pps[k - 1]).max() and stop - k > 1:
-                x = _steady_run(Z[k:stop], x, K, I_KH @ F, xs[k:stop])
-                Ps[k:stop] = P
-                Pps[k:stop] = Pps[k - 1]
-                k = stop
-    xps = np.empty((T, n))
-    xps[0] = F @ x_start
-    xps[1:] = xs[:-1] @ Ft
-    ys = np.where(observed[:, None], Z - xps @ Ht, np.nan)
-    Ss = H @ Pps @ Ht + R
+    xs, Ps = np.empty((T, n)), np.empty((T, n, n))
+    xps, Pps = np.empty((T, n)), np.empty((T, n, n))
+    ys, Ss = np.full((T, m), np.nan), np.empty((T, m, m))
+    for k in range(T):
+        x, P = _predict(x, P, F, Q)
+        xps[k], Pps[k] = x, P
+        if observed[k]:
+            x, P, ys[k], Ss[k], _ = _update(x, P, Z[k], H, R)
+        else:
+            Ss[k] = _innovation_covariance(P, H, R)
+        xs[k], Ps[k] = x, P
     return FilterResult(xs, Ps, xps, Pps, ys, Ss, Z)
-
-
-def _steady_run(Z, x_before, K, A, xs):
-    """Fill xs for a run of measured steps with a constant gain K; return the last x.
-
-    :math:`x_t = A x_{t-1} + K z_t` unrolled by a Hillis-Steele prefix scan: after the pass
-    with shift s, row t holds the sum of the last 2s terms :math:`A^j K z_{t-j}`.
-    """
-    X = Z @ K.T
-    X[0] += A @ x_before
-    power = A.T.copy()  # (A^s)^T, acting on row vectors
-    shift = 1
-    while shift < len(X):
-        X[shift:] += X[:-shift] @ power
-        power = power @ power
-        shift *= 2
-    xs[:] = X
-    return X[-1].copy()
-
-
-def _small_inverse(m: int):
-    """The inverse of an (m, m) matrix: closed form for m = 1, 2 (the common cases), else LAPACK."""
-    if m == 1:
-        return lambda S: 1.0 / S
-    if m == 2:
-        def inverse2(S):
-            a, b, c, d = S.ravel().tolist()
-            det = a * d - b * c
-            return np.array(((d / det, -b / det), (-c / det, a / det)))
-        return inverse2
-    return np.linalg.inv
 
 
 class KalmanFilter:
@@ -579,12 +510,12 @@ class KalmanFilter:
 
     def predict(self):
         """Predict one step; returns the new ``(x, P)``."""
-        self.x, self.P = self.F @ self.x, self.F @ self.P @ self.F.T + self.Q
+        self.x, self.P = _predict(self.x, self.P, self.F, self.Q)
         return self.x, self.P
 
     def innovation_covariance(self) -> np.ndarray:
         """``S = H P H^T + R`` for the current belief."""
-        return self.H @ self.P @ self.H.T + self.R
+        return _innovation_covariance(self.P, self.H, self.R)
 
     def update(self, z):
         """Correct with measurement ``z`` (shape (m,)); ``None`` or NaN means none: nothing changes."""
@@ -600,7 +531,7 @@ class KalmanFilter:
         return mahalanobis_squared(candidates, self.x, self.P, self.H, self.R)
 
     def filter(self, measurements) -> FilterResult:
-        """Run :func:`filter` from the current belief and keep its last belief."""
+        """Run :func:`batch_filter` from the current belief and keep its last belief."""
         result = batch_filter(measurements, self.F, self.H, self.Q, self.R, self.x, self.P)
         self.x, self.P = result.x[-1].copy(), result.P[-1].copy()
         return result
@@ -609,11 +540,11 @@ class KalmanFilter:
 # --------------------------------------------------------------------------- gating and tracking
 
 def mahalanobis_squared(candidates, x, P, H, R) -> np.ndarray:
-    """Squared Mahalanobis distances of measurements to the predicted measurement ``H x``.
+    r"""Squared Mahalanobis distances of measurements to the predicted measurement ``H x``.
 
-    .. math:: d^2 = (z - H x)^\\top S^{-1} (z - H x), \\qquad S = H P H^\\top + R
+    .. math:: d^2 = (z - H x)^\top S^{-1} (z - H x), \qquad S = H P H^\top + R
 
-    For the right model, ``d^2`` of the true measurement follows a :math:`\\chi^2_m`
+    For the right model, ``d^2`` of the true measurement follows a :math:`\chi^2_m`
     distribution, which is what makes it a gate.
 
     Parameters
@@ -633,21 +564,18 @@ def mahalanobis_squared(candidates, x, P, H, R) -> np.ndarray:
     Z = Z.reshape(1, -1) if Z.ndim == 1 else Z
     if Z.ndim != 2 or Z.shape[1] != m:
         raise ValueError(f"candidates must have shape (k, {m}) (m = {m} from H), got {np.shape(candidates)}")
-    S = H @ P @ H.T + R
+    S = _innovation_covariance(P, H, R)
     Y = Z - H @ x
     return np.einsum("ki,ki->k", Y, np.linalg.solve(S, Y.T).T)
 
 
 def gate_threshold(dof: int, probability: float = 0.99) -> float:
-    """The gate: the ``probability`` quantile of :math:`\\chi^2_{dof}` (a true measurement
+    r"""The gate: the ``probability`` quantile of :math:`\chi^2_{dof}` (a true measurement
     falls inside with that probability)."""
     from scipy import stats
 
-    from . import _validate
-
-    dof = _validate.check_positive_int(dof, "dof")
-    probability = _validate.check_number(probability, "probability", low=0, high=1,
-                                         low_inclusive=False, high_inclusive=False)
+    dof = check_positive_int(dof, "dof")
+    probability = check_number(probability, "probability", low=0, high=1, low_inclusive=False, high_inclusive=False)
     return float(stats.chi2.ppf(probability, dof))
 
 
@@ -664,7 +592,7 @@ def gated_track(candidates, F, H, Q, R, x0, P0, *, gate_probability: float | Non
     candidates : sequence of array_like (k_t, m)
         Frame t's measurements; ``k_t`` may be 0 (an empty array or None).
     F, H, Q, R, x0, P0 :
-        As for :func:`filter`.
+        As for :func:`batch_filter`.
     gate_probability : float or None
         The gate's χ² probability, in (0, 1). None turns the gate off: the nearest candidate
         (in Mahalanobis distance) is always taken, however far it is.
@@ -699,14 +627,14 @@ def gated_track(candidates, F, H, Q, R, x0, P0, *, gate_probability: float | Non
 # --------------------------------------------------------------------------- smoothing
 
 def rts_smoother(x, P, F, Q):
-    """The Rauch-Tung-Striebel smoother: the filter's estimates refined by later measurements.
+    r"""The Rauch-Tung-Striebel smoother: the filter's estimates refined by later measurements.
 
-    Backwards from the last step, with :math:`\\bar P_{k+1} = F P_k F^\\top + Q`:
+    Backwards from the last step, with :math:`\bar P_{k+1} = F P_k F^\top + Q`:
 
     .. math::
-        G_k = P_k F^\\top \\bar P_{k+1}^{-1}, \\quad
-        x^s_k = x_k + G_k (x^s_{k+1} - F x_k), \\quad
-        P^s_k = P_k + G_k (P^s_{k+1} - \\bar P_{k+1}) G_k^\\top
+        G_k = P_k F^\top \bar P_{k+1}^{-1}, \quad
+        x^s_k = x_k + G_k (x^s_{k+1} - F x_k), \quad
+        P^s_k = P_k + G_k (P^s_{k+1} - \bar P_{k+1}) G_k^\top
 
     Parameters
     ----------
@@ -737,12 +665,11 @@ def rts_smoother(x, P, F, Q):
         raise ValueError(f"P must have shape {(T, n, n)} (T, n from x), got {P.shape}")
     model = _model(n, F=F, Q=Q)
     F, Q = model["F"], model["Q"]
-    P_pred = F @ P[:-1] @ F.T + Q  # (T-1, n, n): prediction of step k+1 from step k
+    x_pred, P_pred = _predict(x[:-1], P[:-1], F, Q)  # (T-1, ...): prediction of step k+1 from step k
     # G_k = P_k F^T P_pred^-1  <=>  P_pred G_k^T = F P_k  (P_pred symmetric)
     G = np.swapaxes(np.linalg.solve(P_pred, F @ P[:-1]), 1, 2)
     xs = x.copy()
     Ps = P.copy()
-    x_pred = x[:-1] @ F.T
     for k in range(T - 2, -1, -1):
         xs[k] = x[k] + G[k] @ (xs[k + 1] - x_pred[k])
         Ps[k] = P[k] + G[k] @ (Ps[k + 1] - P_pred[k]) @ G[k].T
@@ -752,9 +679,9 @@ def rts_smoother(x, P, F, Q):
 # --------------------------------------------------------------------------- consistency
 
 def nees(x_true, x_est, P) -> np.ndarray:
-    """Normalized estimation error squared, per step: :math:`e^\\top P^{-1} e`, ``e = x_true - x_est``.
+    r"""Normalized estimation error squared, per step: :math:`e^\top P^{-1} e`, ``e = x_true - x_est``.
 
-    For a consistent filter it follows :math:`\\chi^2_n` (mean n).
+    For a consistent filter it follows :math:`\chi^2_n` (mean n).
 
     Parameters
     ----------
@@ -777,9 +704,9 @@ def nees(x_true, x_est, P) -> np.ndarray:
 
 
 def nis(innovation, S) -> np.ndarray:
-    """Normalized innovation squared, per step: :math:`y^\\top S^{-1} y`; NaN where ``y`` is NaN.
+    r"""Normalized innovation squared, per step: :math:`y^\top S^{-1} y`; NaN where ``y`` is NaN.
 
-    For a consistent filter it follows :math:`\\chi^2_m`; unlike NEES it needs no ground truth.
+    For a consistent filter it follows :math:`\chi^2_m`; unlike NEES it needs no ground truth.
 
     Parameters
     ----------
@@ -794,20 +721,17 @@ def nis(innovation, S) -> np.ndarray:
 
 
 def chi2_interval(dof: int, n_samples: int = 1, confidence: float = 0.95) -> tuple[float, float]:
-    """Two-sided χ² bounds for the average of ``n_samples`` independent :math:`\\chi^2_{dof}` values.
+    r"""Two-sided χ² bounds for the average of ``n_samples`` independent :math:`\chi^2_{dof}` values.
 
-    ``n_samples`` times the average follows :math:`\\chi^2_{n \\cdot dof}`, so the bounds
+    ``n_samples`` times the average follows :math:`\chi^2_{n \cdot dof}`, so the bounds
     are its quantiles divided by ``n_samples``. With ``n_samples=1`` they bound a
     single NEES or NIS value.
     """
     from scipy import stats
 
-    from . import _validate
-
-    dof = _validate.check_positive_int(dof, "dof")
-    n_samples = _validate.check_positive_int(n_samples, "n_samples")
-    confidence = _validate.check_number(confidence, "confidence", low=0, high=1,
-                                        low_inclusive=False, high_inclusive=False)
+    dof = check_positive_int(dof, "dof")
+    n_samples = check_positive_int(n_samples, "n_samples")
+    confidence = check_number(confidence, "confidence", low=0, high=1, low_inclusive=False, high_inclusive=False)
     tail = (1 - confidence) / 2
     low, high = stats.chi2.ppf([tail, 1 - tail], dof * n_samples) / n_samples
     return float(low), float(high)
