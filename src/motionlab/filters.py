@@ -1,4 +1,4 @@
-"""Differential image filters: correlation, Sobel and Prewitt gradients, smoothing, moving edges.
+r"""Differential image filters: correlation, Sobel and Prewitt gradients, smoothing, moving edges.
 
 Everything here works on 2-D gray images (H, W) of any real dtype and returns
 float64, so that signed derivatives never wrap around in uint8. Images are indexed
@@ -11,11 +11,11 @@ Correlation, not convolution, is the default operation, as in OpenCV's
 
 .. math::
 
-    (K \\star I)(y, x) = \\sum_{i, j} K(i, j)\\, I(y + i - a_y,\\; x + j - a_x),
+    (K \star I)(y, x) = \sum_{i, j} K(i, j)\, I(y + i - a_y,\; x + j - a_x),
 
-with the anchor :math:`(a_y, a_x) = (\\lfloor k_h/2 \\rfloor, \\lfloor k_w/2 \\rfloor)`
+with the anchor :math:`(a_y, a_x) = (\lfloor k_h/2 \rfloor, \lfloor k_w/2 \rfloor)`
 (the kernel's centre). Convolution flips the kernel first,
-:math:`(K * I)(y, x) = \\sum_{i, j} K(i, j)\\, I(y - i + a_y,\\; x - j + a_x)`.
+:math:`(K * I)(y, x) = \sum_{i, j} K(i, j)\, I(y - i + a_y,\; x - j + a_x)`.
 
 Borders are handled by padding; the default is OpenCV's ``BORDER_REFLECT_101``
 (``gfedcb|abcdefgh|gfedcba``, the edge pixel is not repeated), which SciPy calls
@@ -189,13 +189,13 @@ def _correlate(image: np.ndarray, kernel: np.ndarray, anchor, mode: str, cval: f
 
 
 def correlate2d(image, kernel, mode: str = "reflect101", cval: float = 0.0) -> np.ndarray:
-    """2-D correlation, output the same size as the input (``cv2.filter2D``).
+    r"""2-D correlation, output the same size as the input (``cv2.filter2D``).
 
     .. math::
 
-        O(y, x) = \\sum_{i=0}^{k_h - 1} \\sum_{j=0}^{k_w - 1} K(i, j)\\,
-                  I(y + i - a_y,\\; x + j - a_x),
-        \\qquad a_y = \\lfloor k_h / 2 \\rfloor,\\; a_x = \\lfloor k_w / 2 \\rfloor,
+        O(y, x) = \sum_{i=0}^{k_h - 1} \sum_{j=0}^{k_w - 1} K(i, j)\,
+                  I(y + i - a_y,\; x + j - a_x),
+        \qquad a_y = \lfloor k_h / 2 \rfloor,\; a_x = \lfloor k_w / 2 \rfloor,
 
     where pixels outside the image come from the border ``mode``. The kernel is
     *not* flipped (that would be :func:`convolve2d`).
@@ -229,13 +229,13 @@ def correlate2d(image, kernel, mode: str = "reflect101", cval: float = 0.0) -> n
 
 
 def convolve2d(image, kernel, mode: str = "reflect101", cval: float = 0.0) -> np.ndarray:
-    """2-D convolution, output the same size as the input: correlation with the flipped kernel.
+    r"""2-D convolution, output the same size as the input: correlation with the flipped kernel.
 
     .. math::
 
-        O(y, x) = \\sum_{i, j} K(i, j)\\, I(y - i + a_y,\\; x - j + a_x)
-                = \\sum_{i, j} K(k_h - 1 - i,\\; k_w - 1 - j)\\,
-                  I(y + i - (k_h - 1 - a_y),\\; x + j - (k_w - 1 - a_x)).
+        O(y, x) = \sum_{i, j} K(i, j)\, I(y - i + a_y,\; x - j + a_x)
+                = \sum_{i, j} K(k_h - 1 - i,\; k_w - 1 - j)\,
+                  I(y + i - (k_h - 1 - a_y),\; x + j - (k_w - 1 - a_x)).
 
     For a symmetric kernel (a Gaussian) it equals correlation; for an antisymmetric
     one (the Sobel and Prewitt kernels) it is the correlation with the opposite sign.
@@ -279,11 +279,11 @@ def _correlate_1d_pair(padded: np.ndarray, column: np.ndarray, row: np.ndarray, 
 
 def correlate_separable(image, column_kernel, row_kernel, mode: str = "reflect101",
                         cval: float = 0.0) -> np.ndarray:
-    """Correlate with the separable kernel ``np.outer(column_kernel, row_kernel)`` in two 1-D passes.
+    r"""Correlate with the separable kernel ``np.outer(column_kernel, row_kernel)`` in two 1-D passes.
 
     .. math::
 
-        K = c\\, r^T \\;\\Rightarrow\\; K \\star I = r \\star_x (c \\star_y I),
+        K = c\, r^T \;\Rightarrow\; K \star I = r \star_x (c \star_y I),
 
     which costs :math:`k_h + k_w` instead of :math:`k_h k_w` operations per pixel.
 
@@ -328,17 +328,17 @@ def _gradient_pair(image, smooth: np.ndarray, mode) -> tuple[np.ndarray, np.ndar
 
 
 def sobel_gradients(image, mode: str = "reflect101") -> tuple[np.ndarray, np.ndarray]:
-    """Sobel derivatives ``(gx, gy)`` of a gray image, equal to ``cv2.Sobel(image, cv2.CV_64F, 1, 0)`` and ``(0, 1)``.
+    r"""Sobel derivatives ``(gx, gy)`` of a gray image, equal to ``cv2.Sobel(image, cv2.CV_64F, 1, 0)`` and ``(0, 1)``.
 
     .. math::
 
-        g_x = S_x \\star I,\\quad g_y = S_y \\star I,\\qquad
-        S_x = \\begin{pmatrix} 1 \\\\ 2 \\\\ 1 \\end{pmatrix}
-              \\begin{pmatrix} -1 & 0 & 1 \\end{pmatrix}
-            = \\begin{pmatrix} -1 & 0 & 1 \\\\ -2 & 0 & 2 \\\\ -1 & 0 & 1 \\end{pmatrix},
-        \\quad S_y = S_x^T,
+        g_x = S_x \star I,\quad g_y = S_y \star I,\qquad
+        S_x = \begin{pmatrix} 1 \\ 2 \\ 1 \end{pmatrix}
+              \begin{pmatrix} -1 & 0 & 1 \end{pmatrix}
+            = \begin{pmatrix} -1 & 0 & 1 \\ -2 & 0 & 2 \\ -1 & 0 & 1 \end{pmatrix},
+        \quad S_y = S_x^T,
 
-    with :math:`\\star` correlation (:func:`correlate2d`): smoothing across the
+    with :math:`\star` correlation (:func:`correlate2d`): smoothing across the
     derivative, a central difference along it. ``gx > 0`` where the image gets
     brighter to the right (x, columns), ``gy > 0`` where it gets brighter downwards
     (y, rows). The result is not normalised: a unit ramp along x gives ``gx = 8``
@@ -366,14 +366,14 @@ def sobel_gradients(image, mode: str = "reflect101") -> tuple[np.ndarray, np.nda
 
 
 def prewitt_gradients(image, mode: str = "reflect101") -> tuple[np.ndarray, np.ndarray]:
-    """Prewitt derivatives ``(gx, gy)``: box smoothing across, central difference along.
+    r"""Prewitt derivatives ``(gx, gy)``: box smoothing across, central difference along.
 
     .. math::
 
-        P_x = \\begin{pmatrix} 1 \\\\ 1 \\\\ 1 \\end{pmatrix}
-              \\begin{pmatrix} -1 & 0 & 1 \\end{pmatrix}
-            = \\begin{pmatrix} -1 & 0 & 1 \\\\ -1 & 0 & 1 \\\\ -1 & 0 & 1 \\end{pmatrix},
-        \\qquad P_y = P_x^T,\\qquad g_x = P_x \\star I,\\; g_y = P_y \\star I.
+        P_x = \begin{pmatrix} 1 \\ 1 \\ 1 \end{pmatrix}
+              \begin{pmatrix} -1 & 0 & 1 \end{pmatrix}
+            = \begin{pmatrix} -1 & 0 & 1 \\ -1 & 0 & 1 \\ -1 & 0 & 1 \end{pmatrix},
+        \qquad P_y = P_x^T,\qquad g_x = P_x \star I,\; g_y = P_y \star I.
 
     Sign and orientation as :func:`sobel_gradients`: correlation with ``P_x``,
     whose negative column is on the left, so ``gx > 0`` where the image gets brighter
@@ -397,7 +397,7 @@ def prewitt_gradients(image, mode: str = "reflect101") -> tuple[np.ndarray, np.n
 
 
 def gradient_magnitude(gx, gy) -> np.ndarray:
-    """Gradient magnitude :math:`\\lVert \\nabla I \\rVert = \\sqrt{g_x^2 + g_y^2}`, in float64.
+    r"""Gradient magnitude :math:`\lVert \nabla I \rVert = \sqrt{g_x^2 + g_y^2}`, in float64.
 
     Parameters
     ----------
@@ -417,7 +417,7 @@ def gradient_magnitude(gx, gy) -> np.ndarray:
 
 
 def gradient_orientation(gx, gy, *, degrees: bool = False) -> np.ndarray:
-    """Gradient orientation :math:`\\theta = \\operatorname{atan2}(g_y, g_x)`, in (-π, π].
+    r"""Gradient orientation :math:`\theta = \operatorname{atan2}(g_y, g_x)`, in (-π, π].
 
     The angle of the direction in which the image gets brighter fastest, measured
     from the +x axis (right) towards +y. Because y points down in an image, a
@@ -446,14 +446,14 @@ def gradient_orientation(gx, gy, *, degrees: bool = False) -> np.ndarray:
 # --------------------------------------------------------------------------- smoothing
 
 def gaussian_kernel(sigma: float, size: int | None = None) -> np.ndarray:
-    """The sampled, normalised 1-D Gaussian :math:`g_i \\propto e^{-(i - r)^2 / 2\\sigma^2}`, :math:`\\sum g_i = 1`.
+    r"""The sampled, normalised 1-D Gaussian :math:`g_i \propto e^{-(i - r)^2 / 2\sigma^2}`, :math:`\sum g_i = 1`.
 
     Parameters
     ----------
     sigma : float
         Standard deviation in pixels, > 0.
     size : int, optional
-        Odd number of taps; default :math:`2 \\lceil 3\\sigma \\rceil + 1` (±3σ).
+        Odd number of taps; default :math:`2 \lceil 3\sigma \rceil + 1` (±3σ).
 
     Returns
     -------
@@ -468,7 +468,7 @@ def gaussian_kernel(sigma: float, size: int | None = None) -> np.ndarray:
 
 
 def gaussian_smooth(image, sigma: float, size: int | None = None, mode: str = "reflect101") -> np.ndarray:
-    """Gaussian smoothing :math:`G_\\sigma \\star I`, separably (one 1-D pass per axis).
+    r"""Gaussian smoothing :math:`G_\sigma \star I`, separably (one 1-D pass per axis).
 
     Parameters
     ----------
@@ -477,7 +477,7 @@ def gaussian_smooth(image, sigma: float, size: int | None = None, mode: str = "r
     sigma : float
         Standard deviation in pixels, > 0.
     size : int, optional
-        Odd kernel size; default :math:`2 \\lceil 3\\sigma \\rceil + 1`.
+        Odd kernel size; default :math:`2 \lceil 3\sigma \rceil + 1`.
     mode : str
         Border mode, see :func:`pad_image`.
 
@@ -495,15 +495,15 @@ def gaussian_smooth(image, sigma: float, size: int | None = None, mode: str = "r
 # --------------------------------------------------------------------------- moving edges
 
 def moving_edges(previous, current, *, sigma: float = 1.0) -> np.ndarray:
-    """Moving-edge strength: temporal change times spatial gradient, :math:`E = |I_t|\\,\\lVert\\nabla I\\rVert`.
+    r"""Moving-edge strength: temporal change times spatial gradient, :math:`E = |I_t|\,\lVert\nabla I\rVert`.
 
     .. math::
 
-        I_t = \\tilde I_{k} - \\tilde I_{k-1},\\qquad
-        \\lVert \\nabla I \\rVert = \\tfrac18 \\sqrt{g_x^2 + g_y^2}\\ \\text{(Sobel of } \\tilde I_k),
-        \\qquad E = |I_t|\\, \\lVert \\nabla I \\rVert,
+        I_t = \tilde I_{k} - \tilde I_{k-1},\qquad
+        \lVert \nabla I \rVert = \tfrac18 \sqrt{g_x^2 + g_y^2}\ \text{(Sobel of } \tilde I_k),
+        \qquad E = |I_t|\, \lVert \nabla I \rVert,
 
-    with :math:`\\tilde I = G_\\sigma \\star I` (no smoothing when ``sigma == 0``). A
+    with :math:`\tilde I = G_\sigma \star I` (no smoothing when ``sigma == 0``). A
     static edge has a gradient but no temporal change; the inside of a uniform
     moving object changes little and has no gradient; only an edge that moves has
     both, so only moving edges light up [3]_.
@@ -589,12 +589,12 @@ def edge_test_pattern(size=(120, 160), *, n_rectangles: int = 6, contrast: float
 
 
 def edge_snr(magnitude, edges, flat) -> float:
-    """Edge signal-to-noise ratio: mean response on the edges over the RMS response where there are none.
+    r"""Edge signal-to-noise ratio: mean response on the edges over the RMS response where there are none.
 
     .. math::
 
-        \\mathrm{SNR} = \\frac{\\operatorname{mean}_{p \\in \\text{edges}} M(p)}
-                             {\\sqrt{\\operatorname{mean}_{p \\in \\text{flat}} M(p)^2}}
+        \mathrm{SNR} = \frac{\operatorname{mean}_{p \in \text{edges}} M(p)}
+                             {\sqrt{\operatorname{mean}_{p \in \text{flat}} M(p)^2}}
 
     In a flat region the noise-free gradient is zero, so the denominator is the
     size of the gradient that noise alone produces: an SNR well above 1 means a

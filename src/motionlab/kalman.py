@@ -212,6 +212,11 @@ def update(x, P, z, H, R):
     return _update(x, P, z, H, R)[:2]
 
 
+def _innovation_covariance(P, H, R):
+    # S = H P H^T + R
+    return H @ P @ H.T + R
+
+
 def _update(x, P, z, H, R):
     """:func:`update` without the checks; also returns the innovation y, its covariance S and the gain K.
 
@@ -229,11 +234,6 @@ def _update(x, P, z, H, R):
     I_KH = np.eye(x.shape[0]) - K @ H
     P = I_KH @ P @ I_KH.T + K @ R @ K.T
     return x, P, y, S, K
-
-
-def _innovation_covariance(P, H, R):
-    # S = H P H^T + R
-    return H @ P @ H.T + R
 
 
 def kf_predict(x, P, F, Q):

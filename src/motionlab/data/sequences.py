@@ -264,13 +264,13 @@ def rotation(size=(128, 128), degrees=2.0, center=None, *, image="camera", noise
 
 def sinusoid(size=(128, 128), velocity=(1.585, 0.863), wavelength=6.0, angles=(54.0, -27.0), *, noise=0.0,
              quantize=False, seed=0) -> FlowPair:
-    """Barron et al.'s "Sinusoid 1": two plane waves translating with one velocity [1]_.
+    r"""Barron et al.'s "Sinusoid 1": two plane waves translating with one velocity [1]_.
 
     .. math::
 
-        I(\\mathbf{x}, t) = 127.5 + 63.75 \\sum_{i=1}^{2} \\sin\\big(\\mathbf{k}_i \\cdot
-        (\\mathbf{x} - \\mathbf{v} t)\\big), \\qquad
-        \\mathbf{k}_i = \\frac{2\\pi}{\\lambda} (\\cos\\theta_i, \\sin\\theta_i)
+        I(\mathbf{x}, t) = 127.5 + 63.75 \sum_{i=1}^{2} \sin\big(\mathbf{k}_i \cdot
+        (\mathbf{x} - \mathbf{v} t)\big), \qquad
+        \mathbf{k}_i = \frac{2\pi}{\lambda} (\cos\theta_i, \sin\theta_i)
 
     with ``frame1 = I(., 0)``, ``frame2 = I(., 1)`` and the flow ``v`` everywhere.
     The defaults are Sinusoid 1's: wavelength 6 px, wave normals at 54 and -27
