@@ -35,3 +35,18 @@ def test_numbers_and_windows():
         v.same_shape(np.zeros((2, 2)), np.zeros((2, 3)), "frame1", "frame2")
     with pytest.raises(ValueError, match="finite"):
         v.check_finite(np.array([np.inf]), "image")
+
+
+def test_as_float_image_converts_and_names_the_argument():
+    frame = np.array([[0, 255]], np.uint8)
+    out = v.as_float_image(frame, "frame")
+    assert out.dtype == np.float64 and out.tolist() == [[0.0, 255.0]]
+    same = np.zeros((2, 2))
+    assert v.as_float_image(same, "frame") is same  # no copy when already float64
+    with pytest.raises(ValueError, match=r"frame must be a 2-D gray image \(H, W\), got shape \(2, 2, 3\).*cvtColor"):
+        v.as_float_image(np.zeros((2, 2, 3)), "frame")
+    with pytest.raises(ValueError, match="frame must hold finite values only"):
+        v.as_float_image(np.array([[np.nan]]), "frame")
+    with pytest.raises(ValueError, match="frame must not be empty"):
+        v.as_float_image(np.zeros((0, 2)), "frame")
+    assert v.as_float_image(np.zeros((0, 2)), "frame", allow_empty=True).shape == (0, 2)

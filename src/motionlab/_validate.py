@@ -69,7 +69,7 @@ def as_gray_uint8(value, name: str) -> np.ndarray:
     return value
 
 
-def as_float_image(value, name: str) -> np.ndarray:
+def as_float_image(value, name: str, *, allow_empty: bool = False) -> np.ndarray:
     """Check that ``value`` is a finite 2-D real image (H, W) and return it as float64.
 
     The one validator of the float-image functions (flow, filters): a uint8 frame becomes float64
@@ -78,7 +78,7 @@ def as_float_image(value, name: str) -> np.ndarray:
     if isinstance(value, np.ndarray) and value.ndim == 3:
         raise ValueError(f"{name} must be a 2-D gray image (H, W), got shape {value.shape}; "
                          f"convert a colour frame with cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY) first")
-    value = check_finite(as_image(value, name, ndim=(2,)), name)
+    value = check_finite(as_image(value, name, ndim=(2,), allow_empty=allow_empty), name)
     return value.astype(np.float64, copy=False)
 
 

@@ -39,7 +39,7 @@ import numbers
 
 import numpy as np
 
-from ._validate import as_image, check_finite, check_number, check_odd_int, check_positive_int, same_shape
+from ._validate import as_float_image, as_image, check_number, check_odd_int, check_positive_int, same_shape
 
 __all__ = [
     "BORDER_MODES",
@@ -96,15 +96,6 @@ PREWITT_Y = _readonly(PREWITT_X.T)
 
 # --------------------------------------------------------------------------- validation
 
-def _gray(image, name: str = "image") -> np.ndarray:
-    """A 2-D real image as float64 (a copy when the dtype changes)."""
-    if isinstance(image, np.ndarray) and image.ndim == 3:
-        raise ValueError(f"{name} must be a 2-D gray image (H, W), got shape {image.shape}; "
-                         f"convert a colour frame with cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY) first")
-    image = check_finite(as_image(image, name, ndim=(2,)), name)
-    return image.astype(np.float64, copy=False)
-
-
 def _kernel(kernel, name: str = "kernel", ndim: int = 2) -> np.ndarray:
     """A kernel as float64; nested lists of numbers are accepted too."""
     if isinstance(kernel, (list, tuple)):
@@ -159,7 +150,7 @@ def pad_image(image, pad_y: int, pad_x: int | None = None, *, mode: str = "refle
     -------
     ndarray, shape (H + 2 pad_y, W + 2 pad_x), float64
     """
-    image = _gray(image)
+    image = as_float_image(image, "image")
     mode = _mode(mode)
     pads = []
     for value, name in ((pad_y, "pad_y"), (pad_y if pad_x is None else pad_x, "pad_x")):
@@ -222,7 +213,7 @@ def correlate2d(image, kernel, mode: str = "reflect101", cval: float = 0.0) -> n
     kernel, mode='mirror')``. Vectorized as one multiply-add of a shifted padded
     image per kernel tap.
     """
-    image = _gray(image)
+    image = as_float_image(image, "image")
     kernel = _kernel(kernel)
     return _correlate(image, kernel, (kernel.shape[0] // 2, kernel.shape[1] // 2), _mode(mode),
                       check_number(cval, "cval"))
@@ -243,7 +234,7 @@ def convolve2d(image, kernel, mode: str = "reflect101", cval: float = 0.0) -> np
     Parameters and returns as :func:`correlate2d`. Equal to
     ``scipy.ndimage.convolve(image, kernel, mode='mirror')``, even kernel sizes included.
     """
-    image = _gray(image)
+    image = as_float_image(image, "image")
     kernel = _kernel(kernel)
     kh, kw = kernel.shape
     anchor = (kh - 1 - kh // 2, kw - 1 - kw // 2)
@@ -304,7 +295,7 @@ def correlate_separable(image, column_kernel, row_kernel, mode: str = "reflect10
         Equal to ``correlate2d(image, np.outer(column_kernel, row_kernel), mode)``
         (up to rounding): padding the 2-D image first makes the corners agree too.
     """
-    image = _gray(image)
+    image = as_float_image(image, "image")
     column = _kernel(column_kernel, "column_kernel", ndim=1)
     row = _kernel(row_kernel, "row_kernel", ndim=1)
     return _separable(image, column, row, _mode(mode), check_number(cval, "cval"))
@@ -320,7 +311,7 @@ def _separable(image, column, row, mode, cval=0.0):
 
 def _gradient_pair(image, smooth: np.ndarray, mode) -> tuple[np.ndarray, np.ndarray]:
     """(gx, gy) for a 3x3 kernel ``outer(smooth, [-1, 0, 1])``, both from one padded copy."""
-    image = _gray(image)
+    image = as_float_image(image, "image")
     padded = _pad(image, ((1, 1), (1, 1)), _mode(mode))
     gx = _correlate_1d_pair(padded, smooth, _CENTRAL_DIFFERENCE, image.shape)
     gy = _correlate_1d_pair(padded, _CENTRAL_DIFFERENCE, smooth, image.shape)
@@ -410,8 +401,8 @@ def gradient_magnitude(gx, gy) -> np.ndarray:
     ndarray, shape (H, W), float64
         Equal to ``cv2.magnitude(gx, gy)`` on float64 input.
     """
-    gx = check_finite(as_image(gx, "gx", ndim=(2,), allow_empty=True), "gx").astype(np.float64, copy=False)
-    gy = check_finite(as_image(gy, "gy", ndim=(2,), allow_empty=True), "gy").astype(np.float64, copy=False)
+    gx = as_float_image(gx, "gx", allow_empty=True)
+    gy = as_float_image(gy, "gy", allow_empty=True)
     same_shape(gx, gy, "gx", "gy")
     return np.hypot(gx, gy)
 
@@ -436,8 +427,8 @@ def gradient_orientation(gx, gy, *, degrees: bool = False) -> np.ndarray:
     ndarray, shape (H, W), float64
         ``cv2.phase(gx, gy)`` gives the same angle in [0, 2π).
     """
-    gx = check_finite(as_image(gx, "gx", ndim=(2,), allow_empty=True), "gx").astype(np.float64, copy=False)
-    gy = check_finite(as_image(gy, "gy", ndim=(2,), allow_empty=True), "gy").astype(np.float64, copy=False)
+    gx = as_float_image(gx, "gx", allow_empty=True)
+    gy = as_float_image(gy, "gy", allow_empty=True)
     same_shape(gx, gy, "gx", "gy")
     theta = np.arctan2(gy, gx)
     return np.degrees(theta) if degrees else theta
@@ -487,7 +478,7 @@ def gaussian_smooth(image, sigma: float, size: int | None = None, mode: str = "r
         Equal to ``cv2.GaussianBlur(image, (size, size), sigma,
         borderType=cv2.BORDER_REFLECT_101)`` on float64 input.
     """
-    image = _gray(image)
+    image = as_float_image(image, "image")
     kernel = gaussian_kernel(sigma, size)
     return _separable(image, kernel, kernel, _mode(mode))
 
@@ -524,7 +515,7 @@ def moving_edges(previous, current, *, sigma: float = 1.0) -> np.ndarray:
     ----------
     .. [3] R. Jain, R. Kasturi and B. G. Schunck, Machine Vision, 1995, sec. 14.2.
     """
-    previous, current = _gray(previous, "previous"), _gray(current, "current")
+    previous, current = as_float_image(previous, "previous"), as_float_image(current, "current")
     same_shape(previous, current, "previous", "current")
     sigma = check_number(sigma, "sigma", low=0)
     if sigma > 0:
