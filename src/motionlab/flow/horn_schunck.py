@@ -20,7 +20,8 @@ by ``ū - u`` (``ū`` a weighted average of the neighbours), give the Jacobi ite
 ``levels > 1`` adds what makes the classic method competitive (Sun, Roth & Black,
 2010): a coarse-to-fine pyramid, several warps per level (the constraint is
 linearised around the current flow, so displacements of many pixels are found), and a
-median filter on the flow after each warp.
+median filter on the flow after each warp. The pyramid, the warp and the derivatives come
+from the module the flow methods share, :mod:`motionlab.flow._coarse_to_fine`.
 
 References
 ----------
@@ -350,10 +351,9 @@ def horn_schunck(I1, I2, alpha: float = 5.0, num_iter: int = 100, levels=1, *, w
         Size of the median filter applied to the flow after each warp (``levels > 1``
         only); 1 disables it. Odd, 1, 3 or 5.
     scale : float
-        Size ratio between pyramid levels, in (0, 1). The default 0.65, finer than the
-        usual octave (0.5), costs about 20% more time and lowers the mean EPE on the
-        Middlebury training set from 0.40 to 0.38 px (and from 1.5 to 1.0 px on the
-        quarter-size Motorcycle stereo pair).
+        Size ratio between pyramid levels, in (0, 1); the default 0.65 is finer than the
+        octave. 0.5 gives the octave pyramid of :func:`~motionlab.flow.gaussian_pyramid`
+        (Burt and Adelson's), any other ratio a Gaussian blur and a bilinear resize.
     U0, V0 : ndarray (H, W), optional
         Initial flow (a warm start), for example the result of a previous call.
     tol : float
@@ -363,9 +363,9 @@ def horn_schunck(I1, I2, alpha: float = 5.0, num_iter: int = 100, levels=1, *, w
         ``callback(k, U, V)`` after each Jacobi iteration (``levels=1``), for
         convergence plots.
     dtype : np.float32 or np.float64
-        The precision of the iteration. float32 (the default) is twice as fast, as the
-        iteration is bound by memory traffic; its results differ from float64's by
-        about 1e-6 pixel per iteration's worth of rounding.
+        The precision of the iteration. float32 (the default) moves half the bytes, and
+        the iteration is bound by memory traffic (``benchmarks/REPORT.md`` times both);
+        its results differ from float64's by rounding only.
 
     Returns
     -------
