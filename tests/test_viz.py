@@ -1,5 +1,7 @@
 """The shared plotting vocabulary: colour coding conventions, no mutation of inputs, animation caps."""
 
+import re
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -49,10 +51,15 @@ def test_draw_tracks_accepts_float_points():
     assert out[5, 6].any() or out[5, 5].any()
 
 
+def _embedded_frames(html: str) -> list[int]:
+    """The indices of the frames that a to_jshtml animation embeds, in order."""
+    return [int(k) for k in re.findall(r'frames\[(\d+)\] = "data:image/png;base64,', html)]
+
+
 def test_animate_caps_the_number_of_frames():
     frames = [np.full((8, 8), i, np.uint8) for i in range(100)]
-    html = viz.animate(frames, max_frames=5).data
-    assert html.count("frames[") <= 6 or html.count("data:image/png") == 5
+    assert _embedded_frames(viz.animate(frames, max_frames=5).data) == [0, 1, 2, 3, 4]
+    assert _embedded_frames(viz.animate(frames[:12], max_frames=50).data) == list(range(12))  # under the cap: all
 
 
 def test_show_images_and_contact_sheet_return_figures():
