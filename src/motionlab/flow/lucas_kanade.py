@@ -317,6 +317,16 @@ def lucas_kanade(I1, I2, window_size: int = 15, min_eigenvalue: float = DEFAULT_
     .. [1] Lucas and Kanade (1981); Shi and Tomasi (1994); Barron et al. (1994). See the
        module docstring.
     """
+    I1, I2, window_size, min_eigenvalue = _dense_inputs(I1, I2, window_size, min_eigenvalue, sigma, derivative,
+                                                        gradient_of)
+    Ix, Iy = _flow_gradients(I1, I2, derivative, gradient_of)
+    It = I2 - I1
+    U, V, _ = _solve_dense(Ix, Iy, It, window_size, min_eigenvalue)
+    return U, V
+
+
+def _dense_inputs(I1, I2, window_size, min_eigenvalue, sigma, derivative, gradient_of):
+    """The checks the dense functions share; returns the frames (pre-smoothed when ``sigma > 0``)."""
     I1, I2 = _pair(I1, I2)
     window_size = check_odd_int(window_size, "window_size", minimum=3)
     min_eigenvalue = check_number(min_eigenvalue, "min_eigenvalue", low=0)
@@ -325,10 +335,7 @@ def lucas_kanade(I1, I2, window_size: int = 15, min_eigenvalue: float = DEFAULT_
     if sigma > 0:
         I1 = ndimage.gaussian_filter(I1, sigma, mode="nearest")
         I2 = ndimage.gaussian_filter(I2, sigma, mode="nearest")
-    Ix, Iy = _flow_gradients(I1, I2, derivative, gradient_of)
-    It = I2 - I1
-    U, V, _ = _solve_dense(Ix, Iy, It, window_size, min_eigenvalue)
-    return U, V
+    return I1, I2, window_size, min_eigenvalue
 
 
 def _solve_dense(Ix, Iy, It, window_size, min_eigenvalue):
@@ -390,16 +397,10 @@ def iterative_lucas_kanade(I1, I2, window_size: int = 15, levels: int = 0, itera
     U, V : ndarray (H, W) float64
         NaN where the finest level's system is unreliable and at the border.
     """
-    I1, I2 = _pair(I1, I2)
-    window_size = check_odd_int(window_size, "window_size", minimum=3)
+    I1, I2, window_size, min_eigenvalue = _dense_inputs(I1, I2, window_size, min_eigenvalue, sigma, derivative,
+                                                        gradient_of)
     levels = check_positive_int(levels, "levels", minimum=0)
     iterations = check_positive_int(iterations, "iterations")
-    min_eigenvalue = check_number(min_eigenvalue, "min_eigenvalue", low=0)
-    sigma = check_number(sigma, "sigma", low=0)
-    _check_gradient_options(derivative, gradient_of)
-    if sigma > 0:
-        I1 = ndimage.gaussian_filter(I1, sigma, mode="nearest")
-        I2 = ndimage.gaussian_filter(I2, sigma, mode="nearest")
     solver = partial(_warped_lucas_kanade, window_size=window_size, iterations=iterations,
                      min_eigenvalue=min_eigenvalue, derivative=derivative, gradient_of=gradient_of)
     U, V, reliable = coarse_to_fine(I1, I2, solver, levels)
