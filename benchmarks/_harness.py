@@ -16,13 +16,16 @@ Memory
     it in a fresh process (:func:`run_isolated`) so that what earlier benchmarks left behind
     does not count.
 
-Each benchmark module exposes ``rows(quick=False, **options) -> dict`` with the keys
-``speed`` (rows made by :func:`speed_row`), ``tables`` (markdown blocks), ``targets``
-(made by :func:`target`) and ``notes``; ``run_all.py`` calls it in a subprocess of its own.
+Each benchmark module has one shape: ``rows(quick=False, **options) -> dict`` first, with the
+keys ``speed`` (rows made by :func:`speed_row`), ``tables`` (markdown blocks), ``targets`` (made
+by :func:`target`) and ``notes``, which ``run_all.py`` calls in a subprocess of its own; then
+``main(argv=None)``, which is :func:`command_line` on ``rows`` (parse the options, run, print
+with :func:`print_result`). The modules import this one as ``harness``.
 """
 
 from __future__ import annotations
 
+import argparse
 import gc
 import json
 import os
@@ -125,11 +128,35 @@ def result(speed=(), tables=(), targets=(), notes=()) -> dict:
 
 
 def print_result(out: dict) -> None:
-    """Print a benchmark's tables and target verdicts (a script's own command-line output)."""
-    print("\n\n".join(out["tables"]))
+    """Print a benchmark's speed rows, tables, target verdicts and notes (a script's own command-line output)."""
+    if out["speed"]:
+        print(md_table(["comparison", "ours", "peer", "size", "ours median ms", "peer median ms", "speed-up"],
+                       [(r["comparison"], r["ours"], r["peer"], r["size"], ms(r.get("ours_median")),
+                         ms(r.get("peer_median")), "–" if r.get("speedup") is None else f"{r['speedup']:.2f}x")
+                        for r in out["speed"]], "llllrrr"))
+    if out["tables"]:
+        print("\n" + "\n\n".join(out["tables"]))
     for t in out["targets"]:
         verdict = "n/a" if t["met"] is None else "met" if t["met"] else "not met"
         print(f"\n{t['name']}: {t['measured']} -> {verdict}")
+    for note in out["notes"]:
+        print(f"\nNote: {note}")
+
+
+def command_line(rows: Callable, doc: str, options=(), argv=None) -> dict:
+    """A benchmark's ``main``: parse ``--quick`` and ``options``, call ``rows(**arguments)``, print the result.
+
+    ``options`` are ``(flags, argparse keywords)`` pairs; each option's ``dest`` must be a keyword of
+    ``rows``. Returns the result.
+    """
+    parser = argparse.ArgumentParser(description=doc.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="small inputs and few repetitions (a check of the "
+                        "machinery; its figures are not the report's)")
+    for flags, keywords in options:
+        parser.add_argument(*flags, **keywords)
+    out = rows(**vars(parser.parse_args(argv)))
+    print_result(out)
+    return out
 
 
 def _status_kb(key: str) -> int | None:

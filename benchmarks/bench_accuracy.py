@@ -32,7 +32,6 @@ has proper repeated races).
 
 from __future__ import annotations
 
-import argparse
 import os
 import time
 from pathlib import Path
@@ -41,12 +40,12 @@ import cv2
 import numpy as np
 from skimage.registration import optical_flow_ilk, optical_flow_tvl1
 
-import _harness as H
+import _harness as harness
 from motionlab.data import sequences
 from motionlab.flow import (BARRON_GRADIENTS, flow_errors, horn_schunck, iterative_lucas_kanade, lucas_kanade,
                             read_flo)
 
-DEFAULT_MIDDLEBURY = H.ROOT.parent / "shared" / "data" / "middlebury-training"
+DEFAULT_MIDDLEBURY = harness.ROOT.parent / "shared" / "data" / "middlebury-training"
 MIDDLEBURY_SEQUENCES = ["Dimetrodon", "Grove2", "Grove3", "Hydrangea", "RubberWhale", "Urban2", "Urban3", "Venus"]
 
 OURS = ["LK", "LK Barron", "LK pyramid", "HS 1 level", "HS pyramid"]
@@ -187,13 +186,13 @@ def tables(table: dict, title: str) -> list[str]:
             rows.append([sequence] + [f"**{_fmt(v, digits)}**" if v == best else _fmt(v, digits) for v in values])
         rows.append(["**mean**"] + [_fmt(np.mean([table[s][m][key] * scale for s in table]), digits)
                                     for m in methods_])
-        blocks.append(f"{title}: {what}; best per row in bold)\n\n" + H.md_table(["sequence"] + methods_, rows))
+        blocks.append(f"{title}: {what}; best per row in bold)\n\n" + harness.md_table(["sequence"] + methods_, rows))
     summary = [[METHOD_LABELS[m], _fmt(np.mean([table[s][m]["epe"] for s in table])),
                 _fmt(np.mean([table[s][m]["aae"] for s in table]), 2),
                 _fmt(np.mean([table[s][m]["density"] for s in table]), 2),
-                H.ms(sum(table[s][m]["seconds"] for s in table))] for m in methods_]
+                harness.ms(sum(table[s][m]["seconds"] for s in table))] for m in methods_]
     blocks.append(f"{title}: per method, over the {len(table)} sequences (time: one run each, summed)\n\n"
-                  + H.md_table(["method", "mean EPE px", "mean AAE °", "mean density", "total time ms"], summary))
+                  + harness.md_table(["method", "mean EPE px", "mean AAE °", "mean density", "total time ms"], summary))
     return blocks
 
 
@@ -208,7 +207,7 @@ def verdict(table: dict, title: str) -> str:
         word = "better" if a < b else ("worse" if a > b else "equal")
         rows.append([sequence, f"{ours} {_fmt(a)}", f"{peer} {_fmt(b)}", f"ours {word} ({a / b:.2f}x the peer's EPE)"])
     return (f"{title}: our best against the best peer, by mean EPE (px)\n\n"
-            + H.md_table(["sequence", f"ours (best of {len(OURS)})", "best peer", "verdict"], rows, "llll"))
+            + harness.md_table(["sequence", f"ours (best of {len(OURS)})", "best peer", "verdict"], rows, "llll"))
 
 
 PUBLISHED = """\
@@ -236,7 +235,7 @@ def unit_targets() -> list[dict]:
     """The accuracy figures of units 3 and 4, on the sequences their notebooks and tests use."""
     subpixel = sequences.translation()  # the course's photograph, 128x128, moved by (0.5, 0.25) px
     lk = flow_errors(*lucas_kanade(subpixel.frame1, subpixel.frame2, 15), subpixel.flow, subpixel.valid)
-    targets = [H.target("LK on the sub-pixel translated photograph (unit 3)", "mean EPE <= 0.1 px at density >= 50%",
+    targets = [harness.target("LK on the sub-pixel translated photograph (unit 3)", "mean EPE <= 0.1 px at density >= 50%",
                         f"EPE {lk['epe']:.3f} px at density {lk['density']:.0%} (128x128, shift (0.5, 0.25))",
                         lk["epe"] <= 0.1 and lk["density"] >= 0.5)]
     # Unit 3's generated sequences: the photograph translated, zoomed, rotated, with noise; the sinusoid.
@@ -245,7 +244,7 @@ def unit_targets() -> list[dict]:
     hs_aae = {a: np.mean([flow_errors(*horn_schunck(p.frame1, p.frame2, alpha=a, num_iter=300), p.flow,
                                       p.valid)["aae"] for p in unit3]) for a in (0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0)}
     best = min(hs_aae, key=hs_aae.get)
-    targets.append(H.target("HS at its best alpha no worse than LK in mean AAE (unit 4)",
+    targets.append(harness.target("HS at its best alpha no worse than LK in mean AAE (unit 4)",
                             "mean AAE of HS (100% dense) <= LK's (on its pixels), unit 3's 5 sequences",
                             f"HS {hs_aae[best]:.2f} deg at alpha {best:g} (300 iterations), LK {lk_aae:.2f} deg",
                             hs_aae[best] <= lk_aae))
@@ -284,16 +283,16 @@ def rows(quick: bool = False, middlebury_dir: str | None = None) -> dict:
         means = {m: np.mean([mtable[s][m]["epe"] for s in mtable]) for m in funcs}
         hs, ilk, dis = means["HS pyramid"], means["skimage ILK"], means["cv2 DIS medium"]
         met = hs <= ilk and hs <= dis
-        targets.append(H.target("Middlebury: HS pyramid mean EPE <= ILK and DIS medium (unit 4)",
+        targets.append(harness.target("Middlebury: HS pyramid mean EPE <= ILK and DIS medium (unit 4)",
                                 "mean EPE HS pyramid <= both", f"HS pyramid {hs:.3f}, ILK {ilk:.3f}, DIS {dis:.3f} px"
                                 + (" (quick: 2 sequences only)" if quick else ""), met,
                                 "" if met else "see the Middlebury table: the pyramid loses where the peers' "
                                 "robust data terms or patch matching win"))
     else:
-        blocks.append(f"Middlebury training set: **not run** (no data at `{os.path.relpath(folder, H.ROOT)}`; "
+        blocks.append(f"Middlebury training set: **not run** (no data at `{os.path.relpath(folder, harness.ROOT)}`; "
                       "pass `--middlebury DIR` with `other-data/<seq>/frame10.png, frame11.png` and "
                       "`other-gt-flow/<seq>/flow10.flo`).")
-        targets.append(H.target("Middlebury: HS pyramid mean EPE <= ILK and DIS medium (unit 4)",
+        targets.append(harness.target("Middlebury: HS pyramid mean EPE <= ILK and DIS medium (unit 4)",
                                 "mean EPE HS pyramid <= both", "not run (no Middlebury data)", None,
                                 "pass --middlebury DIR"))
     blocks.append(PUBLISHED)
@@ -302,16 +301,13 @@ def rows(quick: bool = False, middlebury_dir: str | None = None) -> dict:
                  "the correspondence stays in view) where the method gives an estimate; LK leaves out pixels "
                  "whose smaller structure-tensor eigenvalue is below its threshold and those within 7 px of the "
                  "border, so its errors are over fewer, easier pixels (see its density).")
-    return H.result(tables=blocks, targets=targets, notes=notes)
+    return harness.result(tables=blocks, targets=targets, notes=notes)
 
 
 def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="small frames, two Middlebury sequences")
-    parser.add_argument("--middlebury", default=None, help=f"Middlebury training folder (default {DEFAULT_MIDDLEBURY})")
-    args = parser.parse_args(argv)
-    out = rows(args.quick, args.middlebury)
-    H.print_result(out)
+    harness.command_line(rows, __doc__, [(("--middlebury",), dict(dest="middlebury_dir", default=None,
+                                                                  help="Middlebury training folder (default "
+                                                                  f"{DEFAULT_MIDDLEBURY})"))], argv)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """detect_motion on a 640x480 video of >= 1000 frames against the notes' plain OpenCV loop.
 
-Run by hand (not a timed test):  python benchmarks/bench_differencing.py [--frames 1000] [--repeat 3]
+Run by hand (not a timed test):  python benchmarks/bench_differencing.py [--quick] [--frames 1000] [--repeat 3]
 
 Both contenders read the same generated video in the same process: a generator that
 renders each 640x480 BGR frame on the fly (three rectangles moving over one of seven
@@ -12,24 +12,22 @@ does the same steps (with cv2.absdiff and cv2.threshold inside, which give the s
 course's NumPy ``frame_difference`` and ``threshold_mask``), validates every frame and sorts the
 boxes. The script checks that both find the same boxes, then prints:
 
-- frames per second of each (best of ``--repeat`` runs, frame generation included) and the
-  same net of the generator's own time, with the ratio ours / plain (target >= 0.8);
+- the median time of each over ``--repeat`` interleaved runs (frame generation included) and
+  the same net of the generator's own time, with the ratio plain / ours (target >= 0.8);
 - the peak memory traced by ``tracemalloc`` while streaming two video lengths (after a
   warm-up), which should not grow with the length.
 """
 
 from __future__ import annotations
 
-import argparse
 import functools
-import os
-import platform
 import time
 import tracemalloc
 
 import cv2
 import numpy as np
 
+import _harness as harness
 from motionlab.differencing import detect_motion
 
 HEIGHT, WIDTH = 480, 640
@@ -89,12 +87,12 @@ CONTENDERS = {"frame generator alone": generator_only, "plain OpenCV loop": plai
               "motionlab detect_motion": ours}
 
 
-def seconds(pipeline, n_frames: int) -> tuple[float, float]:
-    """(wall-clock, CPU) seconds to run ``pipeline`` over a generated video."""
-    wall, cpu = time.perf_counter(), time.process_time()
+def seconds(pipeline, n_frames: int) -> float:
+    """Wall-clock seconds to run ``pipeline`` over a generated video."""
+    start = time.perf_counter()
     for _ in pipeline(video(n_frames)):
         pass
-    return time.perf_counter() - wall, time.process_time() - cpu
+    return time.perf_counter() - start
 
 
 def peak_bytes(pipeline, n_frames: int) -> int:
@@ -106,70 +104,11 @@ def peak_bytes(pipeline, n_frames: int) -> int:
     return peak
 
 
-def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--frames", type=int, default=1000, help="video length for the speed runs (>= 1000)")
-    parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--memory-frames", type=int, nargs=2, default=(250, 1000),
-                        help="the two video lengths of the memory runs")
-    parser.add_argument("--threads", type=int, default=None,
-                        help="cv2.setNumThreads for both contenders (default: OpenCV's choice)")
-    args = parser.parse_args(argv)
-    if args.threads is not None:
-        cv2.setNumThreads(args.threads)
-
-    print(f"numpy {np.__version__}, opencv {cv2.__version__}, {platform.processor() or platform.machine()}, "
-          f"{os.cpu_count()} cpus, cv2 threads {cv2.getNumThreads()}")
-    print(f"{WIDTH}x{HEIGHT} BGR video of {args.frames} frames, thresh {THRESH}, min_area {MIN_AREA}; "
-          f"best of {args.repeat} runs\n")
-
-    # Fairness first: the same boxes, frame by frame (ours are sorted; compare as sets).
-    check = 200
-    for k, (a, b) in enumerate(zip(plain_loop(video(check)), ours(video(check)))):
-        assert sorted(a) == sorted(b), f"frame {k + 1}: {sorted(a)} != {sorted(b)}"
-    boxes_per_frame = np.mean([len(b) for b in ours(video(check))])
-    print(f"both find the same boxes on the first {check} frames ({boxes_per_frame:.1f} boxes per frame)\n")
-
-    # Runs alternate between contenders, so that a load change on a shared machine hits all of them.
-    runs = {name: [] for name in CONTENDERS}
-    for _ in range(args.repeat):
-        for name, pipeline in CONTENDERS.items():
-            runs[name].append(seconds(pipeline, args.frames))
-    n = args.frames
-    for column, label in ((0, "wall clock"), (1, "CPU time (all threads)")):
-        best = {name: min(r[column] for r in results) for name, results in runs.items()}
-        generation = best["frame generator alone"]
-        print(f"{label}:")
-        print(f"  {'':26s} {'fps':>7s} {'ms/frame':>9s} {'net fps':>8s} {'net ms/frame':>13s}")
-        for name, total in best.items():
-            if name == "frame generator alone":
-                print(f"  {name:26s} {n / total:7.0f} {1e3 * total / n:9.2f}")
-            else:
-                net = total - generation
-                print(f"  {name:26s} {n / total:7.0f} {1e3 * total / n:9.2f} {n / net:8.0f} {1e3 * net / n:13.2f}")
-        plain, mine = best["plain OpenCV loop"], best["motionlab detect_motion"]
-        print(f"  ratio ours / plain (fps): {plain / mine:.2f} end to end, "
-              f"{(plain - generation) / (mine - generation):.2f} net of frame generation (target >= 0.8)\n")
-
-    backgrounds()
-    short, long = args.memory_frames
-    print(f"peak memory traced while streaming (tracemalloc, after a warm-up; the generator's 7 backgrounds "
-          f"are made before), one 640x480 BGR frame = {HEIGHT * WIDTH * 3 / 1e6:.2f} MB")
-    print(f"{'':26s} {f'{short} frames':>12s} {f'{long} frames':>12s}")
-    for name, pipeline in CONTENDERS.items():
-        peak_bytes(pipeline, 50)  # warm-up: one-time allocations and Python's free lists
-        a, b = peak_bytes(pipeline, short), peak_bytes(pipeline, long)
-        print(f"{name:26s} {a / 1e6:9.2f} MB {b / 1e6:9.2f} MB   growth {(b - a) / 1e3:+.1f} kB")
-
-
-if __name__ == "__main__":
-    main()
-
-
 def rows(quick: bool = False, frames: int | None = None, repeat: int | None = None,
-         memory_frames: tuple[int, int] | None = None) -> dict:
-    """The same measurements as :func:`main`, as rows for ``benchmarks/run_all.py`` (REPORT.md)."""
-    import _harness as H
+         memory_frames: tuple[int, int] | None = None, threads: int | None = None) -> dict:
+    """The race and the memory runs, as rows for ``benchmarks/run_all.py`` (REPORT.md)."""
+    if threads is not None:
+        cv2.setNumThreads(threads)
 
     frames = frames or (300 if quick else 1000)
     repeat = repeat or (2 if quick else 3)
@@ -180,16 +119,16 @@ def rows(quick: bool = False, frames: int | None = None, repeat: int | None = No
     for pipeline in CONTENDERS.values():  # warm-up on a short video
         seconds(pipeline, 20)
     contenders = {name: functools.partial(seconds, pipeline, frames) for name, pipeline in CONTENDERS.items()}
-    timings, _ = H.race({name: (lambda f=f: f()[0]) for name, f in contenders.items()}, repeat=repeat, warmup=0)
+    timings, _ = harness.race(contenders, repeat=repeat, warmup=0)
     # net figures round by round: each round's generator time is taken off that round's runs
     generation = timings["frame generator alone"].times
-    net = {name: H.Timing([t - g for t, g in zip(timings[name].times, generation)])
+    net = {name: harness.Timing([t - g for t, g in zip(timings[name].times, generation)])
            for name in ("plain OpenCV loop", "motionlab detect_motion")}
     size = f"640x480 BGR, {frames} frames"
-    speed = [H.speed_row("frame differencing pipeline vs the notes' loop (end to end)", "detect_motion",
+    speed = [harness.speed_row("frame differencing pipeline vs the notes' loop (end to end)", "detect_motion",
                          timings["motionlab detect_motion"], "notes' OpenCV loop (fixed)",
                          timings["plain OpenCV loop"], size, "frame generation included"),
-             H.speed_row("frame differencing pipeline vs the notes' loop (net)", "detect_motion",
+             harness.speed_row("frame differencing pipeline vs the notes' loop (net)", "detect_motion",
                          net["motionlab detect_motion"], "notes' OpenCV loop (fixed)", net["plain OpenCV loop"],
                          size, f"net of the frame generator's {1e3 * np.median(generation) / frames:.2f} ms/frame")]
     memory = []
@@ -198,17 +137,29 @@ def rows(quick: bool = False, frames: int | None = None, repeat: int | None = No
         memory.append((name, peak_bytes(pipeline, short), peak_bytes(pipeline, long)))
     frame_mb = HEIGHT * WIDTH * 3 / 1e6
     table = ("Peak memory traced by tracemalloc while streaming (after a warm-up; one 640x480 BGR frame = "
-             f"{frame_mb:.2f} MB):\n\n" + H.md_table(
+             f"{frame_mb:.2f} MB):\n\n" + harness.md_table(
                  ["contender", f"{short} frames (MB)", f"{long} frames (MB)", "growth (kB)"],
-                 [(n, H.mb(a), H.mb(b), f"{(b - a) / 1e3:+.1f}") for n, a, b in memory]))
+                 [(n, harness.mb(a), harness.mb(b), f"{(b - a) / 1e3:+.1f}") for n, a, b in memory]))
     ratio = speed[1]["speedup"]
     _, a, b = memory[-1]
     flat = b - a < HEIGHT * WIDTH * 3
-    targets = [H.target("detect_motion vs the notes' loop (unit 1)", "fps ratio ours / loop >= 0.8",
+    targets = [harness.target("detect_motion vs the notes' loop (unit 1)", "fps ratio ours / loop >= 0.8",
                         f"{ratio:.2f} net of frame generation, {speed[0]['speedup']:.2f} end to end", ratio >= 0.8,
                         "" if ratio >= 0.8 else "detect_motion validates each frame and sorts its boxes; "
                         "the loop does neither"),
-                H.target("detect_motion memory flat with video length (unit 1)",
+                harness.target("detect_motion memory flat with video length (unit 1)",
                          "peak grows by less than one frame", f"{a / 1e6:.2f} MB at {short} frames, "
                          f"{b / 1e6:.2f} MB at {long} frames ({(b - a) / 1e3:+.1f} kB)", flat)]
-    return H.result(speed, [table], targets)
+    return harness.result(speed, [table], targets)
+
+
+def main(argv=None) -> None:
+    harness.command_line(rows, __doc__, [
+        (("--frames",), dict(type=int, default=None, help="video length for the speed runs (>= 1000)")),
+        (("--repeat",), dict(type=int, default=None)),
+        (("--memory-frames",), dict(type=int, nargs=2, default=None, help="the two video lengths of the memory runs")),
+        (("--threads",), dict(type=int, default=None, help="cv2.setNumThreads (default: OpenCV's choice)"))], argv)
+
+
+if __name__ == "__main__":
+    main()

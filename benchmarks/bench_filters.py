@@ -1,27 +1,23 @@
 """Sobel gradients on a 1920x1080 gray frame: motionlab.filters against cv2.Sobel and scipy.ndimage.sobel.
 
-Run by hand (not a timed test):  python benchmarks/bench_filters.py [--repeat 15] [--threads N]
+Run by hand (not a timed test):  python benchmarks/bench_filters.py [--quick] [--repeat 15] [--threads N]
 
 Every contender computes both gx and gy in float64 with reflect-101 borders (OpenCV's
 default, SciPy's 'mirror'), from a uint8 frame and from a float64 frame. The script first
 checks that all three agree (to 1e-9), so the race is a fair one; then each is warmed up
 and timed ``--repeat`` times, the contenders' runs interleaved round by round (so that a
-change of load on a shared machine hits all of them alike). It prints the median and the
-minimum and our median divided by each peer's. The target (unit 2) is within 3x of
+change of load on a shared machine hits all of them alike). It prints the medians and the
+speed-ups. The target (unit 2) is within 3x of
 scipy.ndimage. NumPy and SciPy run on one thread here; OpenCV uses its thread pool.
-
-``rows()`` returns the same measurements for ``benchmarks/run_all.py`` (REPORT.md).
 """
 
 from __future__ import annotations
-
-import argparse
 
 import cv2
 import numpy as np
 import scipy.ndimage as ndi
 
-import _harness as H
+import _harness as harness
 from motionlab import filters
 
 OURS = "motionlab.filters.sobel_gradients"
@@ -54,47 +50,36 @@ def run(repeat: int) -> dict:
         for name, func in funcs.items():
             gx, gy = func()
             assert np.abs(gx - ours_x).max() < 1e-9 and np.abs(gy - ours_y).max() < 1e-9, name
-        timings[label], _ = H.race(funcs, repeat=repeat, warmup=1)
+        timings[label], _ = harness.race(funcs, repeat=repeat, warmup=1)
     return timings
 
 
-def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=15)
-    parser.add_argument("--threads", type=int, default=None, help="cv2.setNumThreads (default: OpenCV's choice)")
-    args = parser.parse_args(argv)
-    if args.threads is not None:
-        cv2.setNumThreads(args.threads)
-    info = H.machine()
-    print(f"{info['cpu']}, {info['usable_cores']} usable cores, cv2 threads {info['cv2_threads']}, "
-          f"load average {H.load_average()}")
-    print(f"1920x1080 frame, gx and gy in float64, median and min of {args.repeat} interleaved runs after a warm-up\n")
-    for label, results in run(args.repeat).items():
-        ours = results[OURS].median
-        print(f"{label} frame:")
-        print(f"  {'':36s} {'median ms':>10s} {'min ms':>9s} {'ours / it':>10s}")
-        for name, timing in results.items():
-            print(f"  {name:36s} {1e3 * timing.median:10.1f} {1e3 * timing.min:9.1f} {ours / timing.median:10.2f}x")
-        print()
-
-
-def rows(quick: bool = False, repeat: int | None = None) -> dict:
-    """The same measurements as :func:`main`, as rows for ``benchmarks/run_all.py``."""
+def rows(quick: bool = False, repeat: int | None = None, threads: int | None = None) -> dict:
+    """The race on both frames, as rows for ``benchmarks/run_all.py`` (REPORT.md)."""
     repeat = repeat or (5 if quick else 15)
+    if threads is not None:
+        cv2.setNumThreads(threads)
     timings = run(repeat)
     speed, targets = [], []
     for label, results in timings.items():
         size = f"1920x1080 {label}, gx and gy"
         for peer in (SCIPY, OPENCV):
-            speed.append(H.speed_row("Sobel gradients (unit 2)", OURS, results[OURS], peer, results[peer], size,
+            speed.append(harness.speed_row("Sobel gradients (unit 2)", OURS, results[OURS], peer, results[peer], size,
                                      "float64 output, reflect-101 borders"))
         ratio = results[OURS].median / results[SCIPY].median
-        targets.append(H.target(f"Sobel within {TARGET:g}x of scipy.ndimage ({label} frame, unit 2)",
+        targets.append(harness.target(f"Sobel within {TARGET:g}x of scipy.ndimage ({label} frame, unit 2)",
                                 f"our time / scipy.ndimage.sobel time <= {TARGET:g}", f"{ratio:.2f}x",
                                 ratio <= TARGET))
     notes = ["cv2.Sobel runs on OpenCV's thread pool and with SIMD kernels; the library is NumPy on one thread, "
              "in two separable passes from one padded copy."]
-    return H.result(speed, [], targets, notes)
+    return harness.result(speed, [], targets, notes)
+
+
+def main(argv=None) -> None:
+    harness.command_line(rows, __doc__, [(("--repeat",), dict(type=int, default=None)),
+                                         (("--threads",), dict(type=int, default=None,
+                                                               help="cv2.setNumThreads (default: OpenCV's choice)"))],
+                         argv)
 
 
 if __name__ == "__main__":

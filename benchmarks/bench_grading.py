@@ -1,19 +1,18 @@
 """Benchmark (not a test): ``motionlab grade`` on 20 full submissions, --jobs 1 against --jobs 2.
 
 A full submission is the course's student notebook with every exercise filled in from
-``solutions/``; the script grades the class twice and prints both times, their ratio
-(target: --jobs 2 at least 1.6x faster on 2 cores), the CPU count and the load average
-before and after (other work on the machine makes the ratio meaningless), and checks that
-both gradebooks are identical and at full marks. The CPU seconds of the grading processes
-(kernels included) are printed too: they do not depend on other work on the machine.
+``solutions/``; the script grades the class twice and reports both times, their ratio
+(target: --jobs 2 at least 1.6x faster on 2 cores) with the load average before and after
+(other work on the machine makes the ratio meaningless), and checks that both gradebooks
+are identical and at full marks. The CPU seconds of the grading processes (kernels
+included) are reported too: they do not depend on other work on the machine.
 
-    python benchmarks/bench_grading.py                          # every notebook in solutions/
-    python benchmarks/bench_grading.py --notebooks 00_getting_started.ipynb --students 20
+    python benchmarks/bench_grading.py [--quick]               # 00_getting_started.ipynb, 20 students
+    python benchmarks/bench_grading.py --notebooks 01_differential_motion.ipynb,02_differential_filters.ipynb
 """
 
 from __future__ import annotations
 
-import argparse
 import csv
 import os
 import resource
@@ -24,9 +23,12 @@ from pathlib import Path
 
 import nbformat
 
+import _harness as harness
 from motionlab import grading
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = harness.ROOT
+#: The notebook that ``make bench`` grades (one per submission, to stay within its budget).
+REPORT_NOTEBOOK = "00_getting_started.ipynb"
 
 
 def solved(name: str):
@@ -34,47 +36,82 @@ def solved(name: str):
                              nbformat.read(ROOT / "solutions" / name, as_version=4))
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--students", type=int, default=20)
-    parser.add_argument("--notebooks", default=None, help="comma-separated names (default: every solution notebook)")
-    parser.add_argument("--timeout", type=float, default=300)
-    args = parser.parse_args(argv)
-    names = (args.notebooks.split(",") if args.notebooks
-             else [p.name for p in sorted((ROOT / "solutions").glob("[0-9][0-9]_*.ipynb"))])
+def grade_twice(students: int, names: list[str], timeout: float) -> dict:
+    """Grade ``students`` full submissions of ``names`` with --jobs 1 then --jobs 2.
+
+    Returns the wall and CPU seconds and the load before and after each run, whether the two
+    gradebooks are identical byte for byte, the statuses, and the lines that differ.
+    """
     with tempfile.TemporaryDirectory(prefix="bench-grading-") as tmp:
         tmp = Path(tmp)
         for name in names:
             nb = solved(name)
-            for i in range(args.students):
+            for i in range(students):
                 (tmp / "class" / f"student {i:02d}").mkdir(parents=True, exist_ok=True)
                 nbformat.write(nb, tmp / "class" / f"student {i:02d}" / name)
-        print(f"{args.students} full submissions of {', '.join(names)}; {os.cpu_count()} CPUs", flush=True)
-        seconds = {}
+        runs = {}
         for jobs in (1, 2):
             load = os.getloadavg()[0]
             cpu = resource.getrusage(resource.RUSAGE_CHILDREN)
             start = time.perf_counter()
-            grading.grade(tmp / "class", tmp / f"jobs{jobs}", jobs=jobs, timeout=args.timeout, notebooks=names,
+            grading.grade(tmp / "class", tmp / f"jobs{jobs}", jobs=jobs, timeout=timeout, notebooks=names,
                           progress=False, echo=None)
-            seconds[jobs] = time.perf_counter() - start
+            wall = time.perf_counter() - start
             used = resource.getrusage(resource.RUSAGE_CHILDREN)
-            cpu_seconds = used.ru_utime + used.ru_stime - cpu.ru_utime - cpu.ru_stime
-            print(f"--jobs {jobs}: {seconds[jobs]:7.1f} s wall, {cpu_seconds:7.1f} s CPU of the graders' processes "
-                  f"(1-min load average before {load:.1f}, after {os.getloadavg()[0]:.1f})", flush=True)
+            runs[jobs] = dict(wall=wall, cpu=used.ru_utime + used.ru_stime - cpu.ru_utime - cpu.ru_stime,
+                              load=(load, os.getloadavg()[0]))
         same = all((tmp / "jobs1" / f).read_bytes() == (tmp / "jobs2" / f).read_bytes()
                    for f in ("grades.csv", "summary.csv"))
         statuses = set()
         for jobs in (1, 2):
             with open(tmp / f"jobs{jobs}" / "grades.csv", encoding="utf-8", newline="") as handle:
                 statuses |= {row["status"] for row in csv.DictReader(handle)}
-        print(f"speed-up --jobs 2 / --jobs 1: {seconds[1] / seconds[2]:.2f}x (target >= 1.6x on 2 idle cores)")
-        print(f"identical gradebooks: {same}; statuses: {sorted(statuses)}")
-        if not same:
-            rows = [set((tmp / f"jobs{j}" / "grades.csv").read_text(encoding="utf-8").splitlines()) for j in (1, 2)]
-            for line in sorted(rows[0] ^ rows[1]):
-                print(("  only --jobs 1: " if line in rows[0] else "  only --jobs 2: ") + line[:300])
-    return 0 if same and statuses == {"pass"} else 1
+        books = [set((tmp / f"jobs{j}" / "grades.csv").read_text(encoding="utf-8").splitlines()) for j in (1, 2)]
+    differ = [("only --jobs 1: " if line in books[0] else "only --jobs 2: ") + line[:300]
+              for line in sorted(books[0] ^ books[1])]
+    return dict(runs=runs, same=same, statuses=sorted(statuses), differ=differ)
+
+
+def rows(quick: bool = False, students: int | None = None, notebooks: str | None = None,
+         timeout: float = 300) -> dict:
+    """The grading race, as rows for ``benchmarks/run_all.py`` (REPORT.md).
+
+    ``make bench`` grades one notebook per submission (``00_getting_started.ipynb``, 20 students; 2 with
+    ``quick``), which keeps the run within its budget; ``notebooks`` (comma-separated) overrides it.
+    """
+    students = students or (2 if quick else 20)
+    names = notebooks.split(",") if notebooks else [REPORT_NOTEBOOK]
+    out = grade_twice(students, names, timeout)
+    one, two = (harness.Timing([out["runs"][j]["wall"]]) for j in (1, 2))
+    speedup = one.min / two.min
+    check = f"identical gradebooks {out['same']}, statuses {out['statuses']}"
+    loads = "; ".join(f"--jobs {j} 1-min load average before {r['load'][0]:.1f}, after {r['load'][1]:.1f}"
+                      for j, r in out["runs"].items())
+    cpu = ", ".join(f"--jobs {j} {r['cpu']:.0f} s" for j, r in out["runs"].items())
+    size = f"{students} submissions of {', '.join(names)}"
+    speed = [harness.speed_row("grading, --jobs 2 vs --jobs 1", "motionlab grade --jobs 2", two,
+                               "motionlab grade --jobs 1", one, size,
+                               f"one run each (no warm-up: each run is minutes); {check}; CPU of the graders "
+                               f"{cpu}; {loads}")]
+    met = speedup >= 1.6
+    targets = [harness.target("grading --jobs 2 >= 1.6x faster than --jobs 1 (issue 9)", "speed-up >= 1.6",
+                              f"{speedup:.2f}x (--jobs 1 {one.min:.0f} s, --jobs 2 {two.min:.0f} s)", met,
+                              "" if met else "two workers need two idle cores; on a shared machine the second "
+                              "core is busy with other work")]
+    good = out["same"] and out["statuses"] == ["pass"]
+    targets.append(harness.target("grading gives identical, all-pass gradebooks (issue 9)",
+                                  "grades.csv and summary.csv equal byte for byte, every status pass", check, good,
+                                  "" if good else "; ".join(out["differ"][:5])))
+    notes = [f"{size}: one notebook per submission keeps the 20-submission run within make bench's budget."]
+    return harness.result(speed, targets=targets, notes=notes)
+
+
+def main(argv=None) -> int:
+    out = harness.command_line(rows, __doc__, [
+        (("--students",), dict(type=int, default=None)),
+        (("--notebooks",), dict(default=None, help=f"comma-separated names (default: {REPORT_NOTEBOOK})")),
+        (("--timeout",), dict(type=float, default=300))], argv)
+    return 0 if all(t["met"] for t in out["targets"][1:]) else 1
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """Benchmark: motionlab's Lucas-Kanade against scikit-image and OpenCV, side by side (run by hand).
 
-    .venv/bin/python benchmarks/bench_lucas_kanade.py [--repeat 7] [--cv2-threads 1]
+    .venv/bin/python benchmarks/bench_lucas_kanade.py [--quick] [--repeat 5] [--cv2-threads 1]
 
 Dense, on one 640 x 480 pair with exact ground truth (a photograph translated by a sub-pixel
 shift, ``motionlab.data.sequences.translation``):
@@ -19,8 +19,8 @@ Sparse, 500 Shi-Tomasi corners under a 6-pixel translation: ``motionlab.flow.pyr
 against ``cv2.calcOpticalFlowPyrLK`` with the notes' parameters (winSize 15, maxLevel 2,
 criteria EPS | COUNT, 10, 0.03).
 
-Each timing is the median of ``--repeat`` runs after one warm-up run, wall-clock and CPU. The ratio
-is the peer's CPU time over ours (> 1: ours is faster); CPU time because the machine may be shared.
+Each timing is the median of ``--repeat`` runs after one warm-up run, the contenders' runs
+interleaved (``_harness.race``); the speed-up is the peer's median over ours (> 1: ours is faster).
 EPE is over the pixels with known truth where the method gives an estimate; Lucas-Kanade leaves
 unreliable pixels out (density < 1), the others estimate everywhere, so the EPE of the peers is also
 given on Lucas-Kanade's pixels.
@@ -28,31 +28,14 @@ given on Lucas-Kanade's pixels.
 
 from __future__ import annotations
 
-import argparse
-import time
-
 import cv2
 import numpy as np
 from skimage.registration import optical_flow_ilk
 
+import _harness as harness
 from motionlab.data import sequences
 from motionlab.flow import (BARRON_GRADIENTS, density, endpoint_error, iterative_lucas_kanade, lucas_kanade,
                             pyramidal_lucas_kanade)
-
-
-def timed(func, repeat):
-    """Median wall-clock and CPU seconds of ``repeat`` calls after a warm-up, and the last result.
-
-    On a shared machine the wall time includes waiting for a core; the CPU time does not (all the
-    code compared here runs on one thread, see --cv2-threads)."""
-    func()  # warm-up
-    wall, cpu = [], []
-    for _ in range(repeat):
-        start, start_cpu = time.perf_counter(), time.process_time()
-        result = func()
-        wall.append(time.perf_counter() - start)
-        cpu.append(time.process_time() - start_cpu)
-    return float(np.median(wall)), float(np.median(cpu)), result
 
 
 def dense_methods():
@@ -84,23 +67,6 @@ def dense_methods():
     return pair, methods
 
 
-def dense(repeat: int) -> None:
-    pair, methods = dense_methods()
-    f1 = pair.frame1
-    print(f"Dense flow, {f1.shape[1]}x{f1.shape[0]}, translation by (0.5, 0.25) px, {repeat} runs, median")
-    print(f"{'method':<56}{'wall [ms]':>10}{'cpu [ms]':>9}{'ratio':>8}{'EPE':>8}{'on LK px':>10}"
-          f"{'on Barron px':>14}{'density':>9}")
-    results = [(name, *timed(func, repeat)) for name, func in methods]
-    ours_cpu = results[0][2]
-    kept = [np.isfinite(results[i][3][0]) for i in (0, 3)]  # the default's pixels, the Barron variant's
-    for name, seconds, cpu, (U, V) in results:
-        on = [endpoint_error(np.where(k, U, np.nan), np.where(k, V, np.nan), pair.flow, pair.valid) for k in kept]
-        print(f"{name:<56}{seconds * 1e3:>10.1f}{cpu * 1e3:>9.1f}{cpu / ours_cpu:>8.2f}"
-              f"{endpoint_error(U, V, pair.flow, pair.valid):>8.3f}{on[0]:>10.3f}{on[1]:>14.3f}"
-              f"{density(U, V, pair.flow, pair.valid):>9.2f}")
-    print("(ratio = method CPU time / lucas_kanade CPU time: > 1 means lucas_kanade is faster)")
-
-
 def sparse_methods():
     """The shift, the corners and the two trackers: [(name, callable returning (new points, status))]."""
     shift = (4.8, -3.6)  # 6 pixels
@@ -121,42 +87,13 @@ def sparse_methods():
     return shift, points, [("motionlab pyramidal_lucas_kanade", ours), ("cv2.calcOpticalFlowPyrLK", theirs)]
 
 
-def sparse(repeat: int) -> None:
-    shift, points, trackers = sparse_methods()
-    print(f"\nSparse tracking, {len(points)} Shi-Tomasi corners, translation by {shift} (6 px), {repeat} runs, median")
-    print(f"{'method':<56}{'wall [ms]':>10}{'cpu [ms]':>9}{'ratio':>8}{'median err':>12}{'90% err':>9}{'tracked':>9}")
-    base = None
-    for name, func in trackers:
-        seconds, cpu, (new, status) = timed(func, repeat)
-        base = base or cpu
-        ok = status.ravel() == 1
-        error = np.hypot(*(new.reshape(-1, 2) - points.reshape(-1, 2) - shift).T)[ok]
-        print(f"{name:<56}{seconds * 1e3:>10.1f}{cpu * 1e3:>9.1f}{cpu / base:>8.2f}{np.median(error):>12.4f}"
-              f"{np.percentile(error, 90):>9.4f}{ok.mean():>9.1%}")
-    print("(ratio = method CPU time / pyramidal_lucas_kanade CPU time: < 1 means OpenCV is faster)")
-
-
-def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--repeat", type=int, default=7)
-    parser.add_argument("--cv2-threads", type=int, default=1,
-                        help="OpenCV threads (1 compares single-threaded code with single-threaded NumPy)")
-    args = parser.parse_args(argv)
-    cv2.setNumThreads(args.cv2_threads)
-    print(f"OpenCV {cv2.__version__} with {cv2.getNumThreads()} thread(s)\n")
-    dense(args.repeat)
-    sparse(args.repeat)
-
-
 def rows(quick: bool = False, repeat: int | None = None, cv2_threads: int = 1) -> dict:
-    """The same races as :func:`main`, as rows for ``benchmarks/run_all.py`` (REPORT.md)."""
-    import _harness as H
-
+    """The dense and the sparse races, as rows for ``benchmarks/run_all.py`` (REPORT.md)."""
     repeat = repeat or (2 if quick else 5)
     cv2.setNumThreads(cv2_threads)
     pair, methods = dense_methods()
     names = [name for name, _ in methods]
-    timings, flows = H.race(dict(methods), repeat=repeat)
+    timings, flows = harness.race(dict(methods), repeat=repeat)
     ours_name, ilk_name, farneback_name, barron_name = names[:4]
     on_ours = np.isfinite(flows[ours_name][0])
     epe, epe_on, dens = {}, {}, {}
@@ -168,7 +105,7 @@ def rows(quick: bool = False, repeat: int | None = None, cv2_threads: int = 1) -
         epe_on[lk_name] = {name: endpoint_error(np.where(kept, U, np.nan), np.where(kept, V, np.nan), pair.flow,
                                                 pair.valid) for name, (U, V) in flows.items()}
     size = "640x480, translation (0.5, 0.25) px"
-    speed = [H.speed_row("dense Lucas-Kanade", label, timings[lk_name], peer, timings[peer], size,
+    speed = [harness.speed_row("dense Lucas-Kanade", label, timings[lk_name], peer, timings[peer], size,
                          f"EPE ours {epe[lk_name]:.3f} px (density {dens[lk_name]:.2f}), "
                          f"peer {epe[peer]:.3f} px, peer on our pixels {epe_on[lk_name][peer]:.3f} px")
              for lk_name, label in [(ours_name, "flow.lucas_kanade (w=15)"),
@@ -177,35 +114,35 @@ def rows(quick: bool = False, repeat: int | None = None, cv2_threads: int = 1) -
     table = ("Dense flow on the speed pair (640x480 translation by (0.5, 0.25) px), "
              f"median of {repeat} runs after a warm-up, OpenCV on {cv2.getNumThreads()} thread(s). Lucas-Kanade "
              "leaves unreliable pixels out, so each method's EPE is also given on the pixels that the default "
-             "lucas_kanade keeps and on those that the Barron-gradient one keeps:\n\n" + H.md_table(
+             "lucas_kanade keeps and on those that the Barron-gradient one keeps:\n\n" + harness.md_table(
                  ["method", "median ms", "EPE px", "EPE on LK's pixels", "EPE on LK (Barron)'s pixels", "density"],
-                 [(n, H.ms(timings[n].median), f"{epe[n]:.3f}", f"{epe_on[ours_name][n]:.3f}",
+                 [(n, harness.ms(timings[n].median), f"{epe[n]:.3f}", f"{epe_on[ours_name][n]:.3f}",
                    f"{epe_on[barron_name][n]:.3f}", f"{dens[n]:.2f}") for n in names]))
     shift, points, trackers = sparse_methods()
-    sparse_timings, tracks = H.race(dict(trackers), repeat=repeat)
+    sparse_timings, tracks = harness.race(dict(trackers), repeat=repeat)
     errors = {}
     for name, (new, status) in tracks.items():
         ok = status.ravel() == 1
         errors[name] = (np.median(np.hypot(*(new.reshape(-1, 2) - points.reshape(-1, 2) - shift).T)[ok]), ok.mean())
     (pyr_name, _), (cv_name, _) = trackers
-    speed.append(H.speed_row("pyramidal Lucas-Kanade tracker", "flow.pyramidal_lucas_kanade", sparse_timings[pyr_name],
+    speed.append(harness.speed_row("pyramidal Lucas-Kanade tracker", "flow.pyramidal_lucas_kanade", sparse_timings[pyr_name],
                              "cv2.calcOpticalFlowPyrLK", sparse_timings[cv_name],
                              f"{len(points)} corners, 640x480, 6 px shift",
                              f"median error ours {errors[pyr_name][0]:.4f} px ({errors[pyr_name][1]:.0%} tracked), "
                              f"cv2 {errors[cv_name][0]:.4f} px ({errors[cv_name][1]:.0%})"))
-    targets = [_ilk_race(H, timings, epe, epe_on, dens, lk_name, ilk_name, title)
+    targets = [_ilk_race(timings, epe, epe_on, dens, lk_name, ilk_name, title)
                for lk_name, title in [
                    (barron_name, "dense LK faster than skimage ILK at no worse EPE (unit 3), with Barron's gradients"),
                    (ours_name, "dense LK faster than skimage ILK at no worse EPE (unit 3), with the pseudocode's "
                                "gradients (lucas_kanade's default)")]]
     median, tracked = errors[pyr_name]
-    targets.append(H.target("pyramidal LK tracks a 6-px translation of a photograph (unit 3)", "median error <= 0.1 px",
+    targets.append(harness.target("pyramidal LK tracks a 6-px translation of a photograph (unit 3)", "median error <= 0.1 px",
                             f"median {median:.4f} px, {tracked:.0%} of {len(points)} corners tracked "
                             f"(cv2: {errors[cv_name][0]:.4f} px)", median <= 0.1))
-    return H.result(speed, [table], targets)
+    return harness.result(speed, [table], targets)
 
 
-def _ilk_race(H, timings, epe, epe_on, dens, lk_name, ilk_name, title) -> dict:
+def _ilk_race(timings, epe, epe_on, dens, lk_name, ilk_name, title) -> dict:
     """The unit's target for one variant of lucas_kanade: faster than ILK, EPE no worse on LK's own pixels."""
     faster = timings[lk_name].median < timings[ilk_name].median
     no_worse = epe[lk_name] <= epe_on[lk_name][ilk_name] + 1e-9
@@ -216,10 +153,17 @@ def _ilk_race(H, timings, epe, epe_on, dens, lk_name, ilk_name, title) -> dict:
         why = (f"on the pixels LK keeps, ILK (one warp, its own pyramid) is {epe[lk_name] - epe_on[lk_name][ilk_name]:.3f}"
                " px better; over each method's own estimates LK's EPE is lower only because it leaves the hard "
                "pixels out")
-    return H.target(title, "time below ILK's, EPE <= ILK's on the same pixels",
+    return harness.target(title, "time below ILK's, EPE <= ILK's on the same pixels",
                     f"{timings[ilk_name].median / timings[lk_name].median:.1f}x faster; EPE {epe[lk_name]:.3f} vs ILK "
                     f"{epe_on[lk_name][ilk_name]:.3f} on LK's pixels ({epe[ilk_name]:.3f} on all, LK density "
                     f"{dens[lk_name]:.2f})", faster and no_worse, why)
+
+
+def main(argv=None) -> None:
+    harness.command_line(rows, __doc__, [(("--repeat",), dict(type=int, default=None)),
+                                         (("--cv2-threads",), dict(type=int, default=1, help="OpenCV threads (1 "
+                                                                   "compares single-threaded code with NumPy's)"))],
+                         argv)
 
 
 if __name__ == "__main__":

@@ -16,7 +16,6 @@ minutes and is the slowest thing ``make bench`` does; a warm-up would double tha
 
 from __future__ import annotations
 
-import argparse
 import os
 import re
 import resource
@@ -28,7 +27,7 @@ import xml.etree.ElementTree as ET
 from collections import defaultdict
 from pathlib import Path
 
-import _harness as H
+import _harness as harness
 
 BUDGET_SECONDS = 30.0
 
@@ -49,7 +48,7 @@ def run_suite(paths) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         junit = Path(tmp) / "junit.xml"
         cpu, start = _children_cpu(), time.perf_counter()
-        proc = subprocess.run(command(paths, junit), cwd=H.ROOT, capture_output=True, text=True)
+        proc = subprocess.run(command(paths, junit), cwd=harness.ROOT, capture_output=True, text=True)
         wall, cpu = time.perf_counter() - start, _children_cpu() - cpu
         per_notebook, counts = defaultdict(float), defaultdict(int)
         if junit.is_file():
@@ -70,13 +69,13 @@ def run_suite(paths) -> dict:
 def rows(quick: bool = False, repeat: int = 1) -> dict:
     """The suite's time for ``benchmarks/run_all.py`` (REPORT.md)."""
     paths = ["solutions/00_getting_started.ipynb"] if quick else ["solutions/"]
-    load = H.load_average()
+    load = harness.load_average()
     runs = [run_suite(paths) for _ in range(max(1, repeat))]
-    load = max(load[0], H.load_average()[0]) if load else 0.0
+    load = max(load[0], harness.load_average()[0]) if load else 0.0
     shared = load > 0.5 * (os.cpu_count() or 1)
-    timing = H.Timing([r["wall"] for r in runs])
+    timing = harness.Timing([r["wall"] for r in runs])
     last = runs[-1]
-    notebooks = sorted(p.stem for p in (H.ROOT / "solutions").glob("[0-9][0-9]_*.ipynb"))
+    notebooks = sorted(p.stem for p in (harness.ROOT / "solutions").glob("[0-9][0-9]_*.ipynb"))
     what = "solutions/00_getting_started.ipynb (--quick)" if quick else f"solutions/ ({len(notebooks)} notebooks)"
     speed = [dict(comparison="solution notebooks under strict nbval", ours="pytest --nbval solutions/", peer="",
                   size=what, repeat=timing.repeat, peer_repeat=0, ours_min=timing.min, ours_median=timing.median,
@@ -85,29 +84,22 @@ def rows(quick: bool = False, repeat: int = 1) -> dict:
     table_rows = [(name, f"{seconds:.1f}", "yes" if seconds < BUDGET_SECONDS else "**no**")
                   for name, seconds in last["per_notebook"].items()]
     table = (f"Each notebook under nbval ({what}; sum of its cells' times, kernel start included; wall clock on a "
-             f"machine that may be shared):\n\n" + H.md_table(["notebook", "seconds", f"< {BUDGET_SECONDS:.0f} s"],
+             f"machine that may be shared):\n\n" + harness.md_table(["notebook", "seconds", f"< {BUDGET_SECONDS:.0f} s"],
                                                               table_rows))
     slow = [name for name, seconds in last["per_notebook"].items() if seconds >= BUDGET_SECONDS]
-    targets = [H.target("every solution notebook executes in < 30 s on 2 cores (README)", "< 30 s each",
+    targets = [harness.target("every solution notebook executes in < 30 s on 2 cores (README)", "< 30 s each",
                         ", ".join(f"{n} {s:.1f} s" for n, s in last["per_notebook"].items()) or "no timings",
                         not slow and bool(last["per_notebook"]),
                         (f"over budget: {', '.join(slow)}" + (f" (wall clock on a shared machine, load average "
                                                               f"{load:.1f}: not the notebook's own CPU time)"
                                                               if shared else "")) if slow else ""),
-               H.target("solution notebooks pass strict nbval", "exit code 0",
+               harness.target("solution notebooks pass strict nbval", "exit code 0",
                         f"exit code {last['returncode']}: {last['summary']}", last["returncode"] == 0)]
-    return H.result(speed, [table], targets)
+    return harness.result(speed, [table], targets)
 
 
 def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="only solutions/00_getting_started.ipynb")
-    parser.add_argument("--repeat", type=int, default=1)
-    args = parser.parse_args(argv)
-    out = rows(args.quick, args.repeat)
-    row = out["speed"][0]
-    print(f"{row['size']}: median {row['ours_median']:.1f} s, min {row['ours_min']:.1f} s; {row['note']}\n")
-    print(out["tables"][0])
+    harness.command_line(rows, __doc__, [(("--repeat",), dict(type=int, default=1))], argv)
 
 
 if __name__ == "__main__":

@@ -27,7 +27,7 @@ import sys
 import time
 from pathlib import Path
 
-import _harness as H
+import _harness as harness
 
 SECTIONS = ["accuracy", "differencing", "filters", "lucas_kanade", "horn_schunck", "kalman", "notebooks", "grading",
             "scaling"]
@@ -47,10 +47,10 @@ INTENT = {
     "horn_schunck": "`bench_horn_schunck.py`: 100 Jacobi iterations of `horn_schunck` (float32 and float64) against "
                     "Farneback on Middlebury Grove2 (640x480; a generated pair without the data). Its Middlebury "
                     "EPE table is the accuracy section's.",
-    "kalman": "`bench_kalman.py`: the batch `kalman.filter` (steady-state shortcut on, and off with "
-              "`steady_rtol=0`) against filterpy's and OpenCV's per-step loops, 100,000 steps of a 2-D "
-              "constant-velocity model, without and with 5 % missing measurements; results checked against "
-              "filterpy.",
+    "kalman": "`bench_kalman.py`: `kalman.batch_filter` (a loop over the one-step predict and update) against "
+              "filterpy's and OpenCV's per-step loops, 100,000 steps of a 2-D constant-velocity model, without "
+              "and with 5 % missing measurements; results checked against filterpy; target within 2x of "
+              "filterpy per step.",
     "notebooks": "`bench_notebooks.py`: the README's strict nbval command over `solutions/`, timed, per notebook.",
     "grading": "`bench_grading.py`: `motionlab grade` on 20 complete submissions, `--jobs 1` then `--jobs 2`; "
                "the two gradebooks must be identical and all `pass`.",
@@ -58,69 +58,17 @@ INTENT = {
                "at two video lengths.",
 }
 
-GRADING_NOTEBOOKS = "00_getting_started.ipynb"
-
-
 # --------------------------------------------------------------------------- running
-
-
-def run_grading(quick: bool) -> dict:
-    """bench_grading.py: through its rows() if it has one, else its command line, parsed."""
-    script = H.HERE / "bench_grading.py"
-    if not script.is_file():
-        return dict(skipped="benchmarks/bench_grading.py is not there (issue 9): grading was not run")
-    students = 2 if quick else 20
-    source = script.read_text(encoding="utf-8")
-    if re.search(r"^def rows\(", source, re.M):
-        return H.run_isolated("bench_grading", kwargs=dict(quick=quick))
-    cmd = [sys.executable, str(script), "--students", str(students), "--notebooks", GRADING_NOTEBOOKS]
-    start = time.perf_counter()
-    try:
-        proc = subprocess.run(cmd, cwd=H.ROOT, capture_output=True, text=True, timeout=900)
-    except subprocess.TimeoutExpired:
-        return dict(error="bench_grading.py timed out after 900 s", seconds=time.perf_counter() - start)
-    seconds = time.perf_counter() - start
-    out = proc.stdout
-    times = {int(j): float(s) for j, s in re.findall(r"--jobs (\d+):\s+([\d.]+) s", out)}
-    if set(times) != {1, 2}:
-        tail = "\n".join((proc.stdout + proc.stderr).strip().splitlines()[-15:])
-        return dict(error=f"bench_grading.py exit code {proc.returncode}, no timings found\n{tail}", seconds=seconds)
-    identical = re.search(r"identical gradebooks: (\w+); statuses: (.*)", out)
-    size = f"{students} submissions of {GRADING_NOTEBOOKS}"
-    one, two = H.Timing([times[1]]), H.Timing([times[2]])
-    speedup = times[1] / times[2]
-    check = f"identical gradebooks {identical.group(1)}, statuses {identical.group(2)}" if identical else ""
-    loads = "; ".join(re.findall(r"\(1-min load average [^)]*\)", out))
-    cpu = dict(re.findall(r"--jobs (\d+):\s+[\d.]+ s wall,\s+([\d.]+) s CPU", out))
-    if cpu:
-        loads = f"CPU of the graders {', '.join(f'--jobs {j} {float(c):.0f} s' for j, c in sorted(cpu.items()))}; " + loads
-    speed = [H.speed_row("grading, --jobs 2 vs --jobs 1", "motionlab grade --jobs 2", two, "motionlab grade --jobs 1",
-                         one, size, f"one run each (no warm-up: each run is minutes); {check}; {loads}")]
-    targets = [H.target("grading --jobs 2 >= 1.6x faster than --jobs 1 (issue 9)", "speed-up >= 1.6",
-                        f"{speedup:.2f}x (--jobs 1 {times[1]:.0f} s, --jobs 2 {times[2]:.0f} s)", speedup >= 1.6,
-                        "" if speedup >= 1.6 else "two workers need two idle cores; on a shared machine the second "
-                        "core is busy with other work")]
-    if proc.returncode != 0:
-        targets.append(H.target("grading gives identical, all-pass gradebooks (issue 9)", "exit code 0",
-                                f"exit code {proc.returncode}; {check}", False,
-                                "bench_grading.py compares grades.csv and summary.csv of the two runs byte for byte; "
-                                "its statuses are those of the --jobs 2 run"))
-    return dict(H.result(speed, targets=targets,
-                         notes=[f"Run as `{' '.join(['python', 'benchmarks/bench_grading.py'] + cmd[2:])}`: one "
-                                "notebook per submission keeps the 20-submission run within make bench's budget."]),
-                seconds=seconds)
 
 
 def run_section(name: str, args) -> dict:
     quick = args.quick
     if name == "accuracy":
-        return H.run_isolated("bench_accuracy", kwargs=dict(quick=quick, middlebury_dir=args.middlebury))
-    if name == "grading":
-        return run_grading(quick)
+        return harness.run_isolated("bench_accuracy", kwargs=dict(quick=quick, middlebury_dir=args.middlebury))
     module = {"notebooks": "bench_notebooks", "scaling": "bench_scaling"}.get(name, f"bench_{name}")
-    if not (H.HERE / f"{module}.py").is_file():
+    if not (harness.HERE / f"{module}.py").is_file():
         return dict(skipped=f"benchmarks/{module}.py is not there")
-    return H.run_isolated(module, kwargs=dict(quick=quick))
+    return harness.run_isolated(module, kwargs=dict(quick=quick))
 
 
 # --------------------------------------------------------------------------- the report
@@ -143,7 +91,7 @@ def speed_table(rows) -> str:
         body.append([r["comparison"], r["ours"], r["peer"] or "–", r["size"], reps,
                      fmt_seconds(r["ours_median"]), fmt_seconds(r["ours_min"]),
                      fmt_seconds(r.get("peer_median")), fmt_seconds(r.get("peer_min")), ratio, r.get("note", "")])
-    return H.md_table(["comparison", "ours", "peer", "input", "runs", "ours median", "ours min", "peer median",
+    return harness.md_table(["comparison", "ours", "peer", "input", "runs", "ours median", "ours min", "peer median",
                        "peer min", "speed-up", "note"], body, "llllrrrrrrl")
 
 
@@ -159,7 +107,7 @@ def speed_summary(rows) -> str:
 
 def targets_table(targets) -> str:
     mark = {True: "met", False: "**not met**", None: "not measured"}
-    return H.md_table(["target", "goal", "measured", "verdict", "why"],
+    return harness.md_table(["target", "goal", "measured", "verdict", "why"],
                       [[t["name"], t["goal"], t["measured"], mark[t["met"]], t.get("why", "")] for t in targets],
                       "lllll")
 
@@ -185,7 +133,7 @@ def report(results: dict, context: dict) -> str:
         lines += ["> **--quick run**: small inputs and few repetitions, to check the machinery. Not the report's "
                   "figures.", ""]
     lines += ["## Machine", "",
-              H.md_table(["", ""], [["CPU", m["cpu"]], ["cores", f"{m['cores']} ({m['usable_cores']} usable)"],
+              harness.md_table(["", ""], [["CPU", m["cpu"]], ["cores", f"{m['cores']} ({m['usable_cores']} usable)"],
                                     ["memory", f"{m['memory_gib']:.1f} GiB" if m["memory_gib"] else "unknown"],
                                     ["OS", m["os"]], ["Python", m["python"]],
                                     ["OpenCV threads", f"{m['cv2_threads']} (the LK benchmark sets 1)"],
@@ -193,7 +141,7 @@ def report(results: dict, context: dict) -> str:
                                      f"{', '.join(f'{x:.1f}' for x in load0)} / "
                                      f"{', '.join(f'{x:.1f}' for x in load1)}" if load0 and load1 else "unknown"]],
                          "ll"), "",
-              H.md_table(["package", "version"], [[k, val] for k, val in v.items()], "ll"), ""]
+              harness.md_table(["package", "version"], [[k, val] for k, val in v.items()], "ll"), ""]
 
     all_targets = sorted((t for name in SECTIONS for t in results.get(name, {}).get("targets", [])),
                          key=lambda t: re.findall(r"unit (\d+)", t["name"]) or ["9"])
@@ -289,7 +237,7 @@ def main(argv=None) -> int:
                         help="Middlebury flow training folder (default: ../shared/data/middlebury-training if there)")
     parser.add_argument("--only", default="", help=f"comma-separated sections out of {','.join(SECTIONS)}")
     parser.add_argument("--skip", default="", help="comma-separated sections to leave out")
-    parser.add_argument("--out", default=str(H.HERE / "REPORT.md"), help="the report (default benchmarks/REPORT.md)")
+    parser.add_argument("--out", default=str(harness.HERE / "REPORT.md"), help="the report (default benchmarks/REPORT.md)")
     parser.add_argument("--json", default=None, help="also write the raw results to this file")
     parser.add_argument("--note", default="", help="a sentence for the report's header")
     parser.add_argument("--from-json", default=None,
@@ -308,7 +256,7 @@ def main(argv=None) -> int:
         parser.error(f"unknown section(s) {sorted(unknown)}; choose from {SECTIONS}")
     chosen = [s for s in chosen if s not in args.skip.split(",")]
 
-    start, load_start, cpu_start = time.perf_counter(), H.load_average(), _children_cpu()
+    start, load_start, cpu_start = time.perf_counter(), harness.load_average(), _children_cpu()
     results = {}
     for name in chosen:
         print(f"[bench] {name} ...", end=" ", flush=True, file=sys.stderr)
@@ -319,7 +267,7 @@ def main(argv=None) -> int:
         state = "FAILED" if "error" in results[name] else "skipped" if "skipped" in results[name] else "done"
         print(f"{state} in {results[name]['seconds']:.0f} s (CPU {results[name]['cpu']:.0f} s)", file=sys.stderr,
               flush=True)
-    context = dict(machine=H.machine(), versions=H.versions(), load_start=load_start, load_end=H.load_average(),
+    context = dict(machine=harness.machine(), versions=harness.versions(), load_start=load_start, load_end=harness.load_average(),
                    total=time.perf_counter() - start, cpu=_children_cpu() - cpu_start, quick=args.quick,
                    note=args.note, date=dt.datetime.now().strftime("%Y-%m-%d %H:%M"), argv=_shown_options(args))
     text = report(results, context)
