@@ -236,8 +236,8 @@ def unit_targets() -> list[dict]:
     subpixel = sequences.translation()  # the course's photograph, 128x128, moved by (0.5, 0.25) px
     lk = flow_errors(*lucas_kanade(subpixel.frame1, subpixel.frame2, 15), subpixel.flow, subpixel.valid)
     targets = [harness.target("LK on the sub-pixel translated photograph (unit 3)", "mean EPE <= 0.1 px at density >= 50%",
-                        f"EPE {lk['epe']:.3f} px at density {lk['density']:.0%} (128x128, shift (0.5, 0.25))",
-                        lk["epe"] <= 0.1 and lk["density"] >= 0.5)]
+                              f"EPE {lk['epe']:.3f} px at density {lk['density']:.0%} (128x128, shift (0.5, 0.25))",
+                              lk["epe"] <= 0.1 and lk["density"] >= 0.5)]
     # Unit 3's generated sequences: the photograph translated, zoomed, rotated, with noise; the sinusoid.
     unit3 = [subpixel, sequences.zoom(), sequences.rotation(), sequences.translation(noise=2.0), sequences.sinusoid()]
     lk_aae = np.mean([flow_errors(*lucas_kanade(p.frame1, p.frame2, 15), p.flow, p.valid)["aae"] for p in unit3])
@@ -245,9 +245,9 @@ def unit_targets() -> list[dict]:
                                       p.valid)["aae"] for p in unit3]) for a in (0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0)}
     best = min(hs_aae, key=hs_aae.get)
     targets.append(harness.target("HS at its best alpha no worse than LK in mean AAE (unit 4)",
-                            "mean AAE of HS (100% dense) <= LK's (on its pixels), unit 3's 5 sequences",
-                            f"HS {hs_aae[best]:.2f} deg at alpha {best:g} (300 iterations), LK {lk_aae:.2f} deg",
-                            hs_aae[best] <= lk_aae))
+                                  "mean AAE of HS (100% dense) <= LK's (on its pixels), unit 3's 5 sequences",
+                                  f"HS {hs_aae[best]:.2f} deg at alpha {best:g} (300 iterations), LK {lk_aae:.2f} deg",
+                                  hs_aae[best] <= lk_aae))
     return targets
 
 
@@ -284,17 +284,17 @@ def rows(quick: bool = False, middlebury_dir: str | None = None) -> dict:
         hs, ilk, dis = means["HS pyramid"], means["skimage ILK"], means["cv2 DIS medium"]
         met = hs <= ilk and hs <= dis
         targets.append(harness.target("Middlebury: HS pyramid mean EPE <= ILK and DIS medium (unit 4)",
-                                "mean EPE HS pyramid <= both", f"HS pyramid {hs:.3f}, ILK {ilk:.3f}, DIS {dis:.3f} px"
-                                + (" (quick: 2 sequences only)" if quick else ""), met,
-                                "" if met else "see the Middlebury table: the pyramid loses where the peers' "
-                                "robust data terms or patch matching win"))
+                                      "mean EPE HS pyramid <= both", f"HS pyramid {hs:.3f}, ILK {ilk:.3f}, DIS {dis:.3f} px"
+                                      + (" (quick: 2 sequences only)" if quick else ""), met,
+                                      "" if met else "see the Middlebury table: the pyramid loses where the peers' "
+                                      "robust data terms or patch matching win"))
     else:
         blocks.append(f"Middlebury training set: **not run** (no data at `{os.path.relpath(folder, harness.ROOT)}`; "
                       "pass `--middlebury DIR` with `other-data/<seq>/frame10.png, frame11.png` and "
                       "`other-gt-flow/<seq>/flow10.flo`).")
         targets.append(harness.target("Middlebury: HS pyramid mean EPE <= ILK and DIS medium (unit 4)",
-                                "mean EPE HS pyramid <= both", "not run (no Middlebury data)", None,
-                                "pass --middlebury DIR"))
+                                      "mean EPE HS pyramid <= both", "not run (no Middlebury data)", None,
+                                      "pass --middlebury DIR"))
     blocks.append(PUBLISHED)
     notes.append("Methods: " + "; ".join(f"{k} = {v}" for k, v in METHOD_LABELS.items()) + ".")
     notes.append("EPE and AAE are means over the pixels with known truth (and `valid`, for the generated pairs: "

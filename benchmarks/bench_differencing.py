@@ -126,11 +126,11 @@ def rows(quick: bool = False, frames: int | None = None, repeat: int | None = No
            for name in ("plain OpenCV loop", "motionlab detect_motion")}
     size = f"640x480 BGR, {frames} frames"
     speed = [harness.speed_row("frame differencing pipeline vs the notes' loop (end to end)", "detect_motion",
-                         timings["motionlab detect_motion"], "notes' OpenCV loop (fixed)",
-                         timings["plain OpenCV loop"], size, "frame generation included"),
+                               timings["motionlab detect_motion"], "notes' OpenCV loop (fixed)",
+                               timings["plain OpenCV loop"], size, "frame generation included"),
              harness.speed_row("frame differencing pipeline vs the notes' loop (net)", "detect_motion",
-                         net["motionlab detect_motion"], "notes' OpenCV loop (fixed)", net["plain OpenCV loop"],
-                         size, f"net of the frame generator's {1e3 * np.median(generation) / frames:.2f} ms/frame")]
+                               net["motionlab detect_motion"], "notes' OpenCV loop (fixed)", net["plain OpenCV loop"],
+                               size, f"net of the frame generator's {1e3 * np.median(generation) / frames:.2f} ms/frame")]
     memory = []
     for name, pipeline in CONTENDERS.items():
         peak_bytes(pipeline, 50)  # warm-up: one-time allocations and Python's free lists
@@ -144,12 +144,12 @@ def rows(quick: bool = False, frames: int | None = None, repeat: int | None = No
     _, a, b = memory[-1]
     flat = b - a < HEIGHT * WIDTH * 3
     targets = [harness.target("detect_motion vs the notes' loop (unit 1)", "fps ratio ours / loop >= 0.8",
-                        f"{ratio:.2f} net of frame generation, {speed[0]['speedup']:.2f} end to end", ratio >= 0.8,
-                        "" if ratio >= 0.8 else "detect_motion validates each frame and sorts its boxes; "
-                        "the loop does neither"),
+                              f"{ratio:.2f} net of frame generation, {speed[0]['speedup']:.2f} end to end", ratio >= 0.8,
+                              "" if ratio >= 0.8 else "detect_motion validates each frame and sorts its boxes; "
+                              "the loop does neither"),
                 harness.target("detect_motion memory flat with video length (unit 1)",
-                         "peak grows by less than one frame", f"{a / 1e6:.2f} MB at {short} frames, "
-                         f"{b / 1e6:.2f} MB at {long} frames ({(b - a) / 1e3:+.1f} kB)", flat)]
+                               "peak grows by less than one frame", f"{a / 1e6:.2f} MB at {short} frames, "
+                               f"{b / 1e6:.2f} MB at {long} frames ({(b - a) / 1e3:+.1f} kB)", flat)]
     return harness.result(speed, [table], targets)
 
 

@@ -65,11 +65,11 @@ def rows(quick: bool = False, repeat: int | None = None, threads: int | None = N
         size = f"1920x1080 {label}, gx and gy"
         for peer in (SCIPY, OPENCV):
             speed.append(harness.speed_row("Sobel gradients (unit 2)", OURS, results[OURS], peer, results[peer], size,
-                                     "float64 output, reflect-101 borders"))
+                                           "float64 output, reflect-101 borders"))
         ratio = results[OURS].median / results[SCIPY].median
         targets.append(harness.target(f"Sobel within {TARGET:g}x of scipy.ndimage ({label} frame, unit 2)",
-                                f"our time / scipy.ndimage.sobel time <= {TARGET:g}", f"{ratio:.2f}x",
-                                ratio <= TARGET))
+                                      f"our time / scipy.ndimage.sobel time <= {TARGET:g}", f"{ratio:.2f}x",
+                                      ratio <= TARGET))
     notes = ["cv2.Sobel runs on OpenCV's thread pool and with SIMD kernels; the library is NumPy on one thread, "
              "in two separable passes from one padded copy."]
     return harness.result(speed, [], targets, notes)

@@ -49,14 +49,14 @@ def rows(quick: bool = False, repeat: int | None = None) -> dict:
     timings, _ = harness.race(contenders, repeat=repeat)
     size = f"{name}, {I1.shape[1]}x{I1.shape[0]}, 100 iterations"
     speed = [harness.speed_row("Horn-Schunck vs Farneback", "horn_schunck (float32)", timings["hs32"],
-                         "cv2.calcOpticalFlowFarneback", timings["farneback"], size,
-                         f"OpenCV on {cv2.getNumThreads()} thread(s)"),
+                               "cv2.calcOpticalFlowFarneback", timings["farneback"], size,
+                               f"OpenCV on {cv2.getNumThreads()} thread(s)"),
              harness.speed_row("Horn-Schunck vs Farneback", "horn_schunck (float64)", timings["hs64"],
-                         "cv2.calcOpticalFlowFarneback", timings["farneback"], size)]
+                               "cv2.calcOpticalFlowFarneback", timings["farneback"], size)]
     ratio = timings["hs32"].median / timings["farneback"].median
     targets = [harness.target("Horn-Schunck 100 iterations at 640x480 <= 5x Farneback (unit 4)", "our time / Farneback's <= 5",
-                        f"{ratio:.2f}x (float32; float64 "
-                        f"{timings['hs64'].median / timings['farneback'].median:.2f}x)", ratio <= 5)]
+                              f"{ratio:.2f}x (float32; float64 "
+                              f"{timings['hs64'].median / timings['farneback'].median:.2f}x)", ratio <= 5)]
     return harness.result(speed, targets=targets)
 
 

@@ -106,8 +106,8 @@ def rows(quick: bool = False, repeat: int | None = None, cv2_threads: int = 1) -
                                                 pair.valid) for name, (U, V) in flows.items()}
     size = "640x480, translation (0.5, 0.25) px"
     speed = [harness.speed_row("dense Lucas-Kanade", label, timings[lk_name], peer, timings[peer], size,
-                         f"EPE ours {epe[lk_name]:.3f} px (density {dens[lk_name]:.2f}), "
-                         f"peer {epe[peer]:.3f} px, peer on our pixels {epe_on[lk_name][peer]:.3f} px")
+                               f"EPE ours {epe[lk_name]:.3f} px (density {dens[lk_name]:.2f}), "
+                               f"peer {epe[peer]:.3f} px, peer on our pixels {epe_on[lk_name][peer]:.3f} px")
              for lk_name, label in [(ours_name, "flow.lucas_kanade (w=15)"),
                                     (barron_name, "flow.lucas_kanade (w=15, Barron gradients)")]
              for peer in (ilk_name, farneback_name)]
@@ -126,10 +126,10 @@ def rows(quick: bool = False, repeat: int | None = None, cv2_threads: int = 1) -
         errors[name] = (np.median(np.hypot(*(new.reshape(-1, 2) - points.reshape(-1, 2) - shift).T)[ok]), ok.mean())
     (pyr_name, _), (cv_name, _) = trackers
     speed.append(harness.speed_row("pyramidal Lucas-Kanade tracker", "flow.pyramidal_lucas_kanade", sparse_timings[pyr_name],
-                             "cv2.calcOpticalFlowPyrLK", sparse_timings[cv_name],
-                             f"{len(points)} corners, 640x480, 6 px shift",
-                             f"median error ours {errors[pyr_name][0]:.4f} px ({errors[pyr_name][1]:.0%} tracked), "
-                             f"cv2 {errors[cv_name][0]:.4f} px ({errors[cv_name][1]:.0%})"))
+                                   "cv2.calcOpticalFlowPyrLK", sparse_timings[cv_name],
+                                   f"{len(points)} corners, 640x480, 6 px shift",
+                                   f"median error ours {errors[pyr_name][0]:.4f} px ({errors[pyr_name][1]:.0%} tracked), "
+                                   f"cv2 {errors[cv_name][0]:.4f} px ({errors[cv_name][1]:.0%})"))
     targets = [_ilk_race(timings, epe, epe_on, dens, lk_name, ilk_name, title)
                for lk_name, title in [
                    (barron_name, "dense LK faster than skimage ILK at no worse EPE (unit 3), with Barron's gradients"),
@@ -137,8 +137,8 @@ def rows(quick: bool = False, repeat: int | None = None, cv2_threads: int = 1) -
                                "gradients (lucas_kanade's default)")]]
     median, tracked = errors[pyr_name]
     targets.append(harness.target("pyramidal LK tracks a 6-px translation of a photograph (unit 3)", "median error <= 0.1 px",
-                            f"median {median:.4f} px, {tracked:.0%} of {len(points)} corners tracked "
-                            f"(cv2: {errors[cv_name][0]:.4f} px)", median <= 0.1))
+                                  f"median {median:.4f} px, {tracked:.0%} of {len(points)} corners tracked "
+                                  f"(cv2: {errors[cv_name][0]:.4f} px)", median <= 0.1))
     return harness.result(speed, [table], targets)
 
 
@@ -154,9 +154,9 @@ def _ilk_race(timings, epe, epe_on, dens, lk_name, ilk_name, title) -> dict:
                " px better; over each method's own estimates LK's EPE is lower only because it leaves the hard "
                "pixels out")
     return harness.target(title, "time below ILK's, EPE <= ILK's on the same pixels",
-                    f"{timings[ilk_name].median / timings[lk_name].median:.1f}x faster; EPE {epe[lk_name]:.3f} vs ILK "
-                    f"{epe_on[lk_name][ilk_name]:.3f} on LK's pixels ({epe[ilk_name]:.3f} on all, LK density "
-                    f"{dens[lk_name]:.2f})", faster and no_worse, why)
+                          f"{timings[ilk_name].median / timings[lk_name].median:.1f}x faster; EPE {epe[lk_name]:.3f} vs ILK "
+                          f"{epe_on[lk_name][ilk_name]:.3f} on LK's pixels ({epe[ilk_name]:.3f} on all, LK density "
+                          f"{dens[lk_name]:.2f})", faster and no_worse, why)
 
 
 def main(argv=None) -> None:

@@ -85,16 +85,16 @@ def rows(quick: bool = False, repeat: int = 1) -> dict:
                   for name, seconds in last["per_notebook"].items()]
     table = (f"Each notebook under nbval ({what}; sum of its cells' times, kernel start included; wall clock on a "
              f"machine that may be shared):\n\n" + harness.md_table(["notebook", "seconds", f"< {BUDGET_SECONDS:.0f} s"],
-                                                              table_rows))
+                                                                    table_rows))
     slow = [name for name, seconds in last["per_notebook"].items() if seconds >= BUDGET_SECONDS]
     targets = [harness.target("every solution notebook executes in < 30 s on 2 cores (README)", "< 30 s each",
-                        ", ".join(f"{n} {s:.1f} s" for n, s in last["per_notebook"].items()) or "no timings",
-                        not slow and bool(last["per_notebook"]),
-                        (f"over budget: {', '.join(slow)}" + (f" (wall clock on a shared machine, load average "
+                              ", ".join(f"{n} {s:.1f} s" for n, s in last["per_notebook"].items()) or "no timings",
+                              not slow and bool(last["per_notebook"]),
+                              (f"over budget: {', '.join(slow)}" + (f" (wall clock on a shared machine, load average "
                                                               f"{load:.1f}: not the notebook's own CPU time)"
                                                               if shared else "")) if slow else ""),
                harness.target("solution notebooks pass strict nbval", "exit code 0",
-                        f"exit code {last['returncode']}: {last['summary']}", last["returncode"] == 0)]
+                              f"exit code {last['returncode']}: {last['summary']}", last["returncode"] == 0)]
     return harness.result(speed, [table], targets)
 
 

@@ -103,7 +103,7 @@ def rows(quick: bool = False, repeat: int | None = None, frames: int | None = No
     table = (f"Time (median and min of {repeat} run(s) after a warm-up) and peak memory of one run; "
              f"ms per megapixel is per frame for detect_motion; 'vs smallest' near 1 means linear in the pixels:\n\n"
              + harness.md_table(["method", "size", "median ms", "min ms", "ms per MP", "vs smallest", "traced peak MB",
-                           "RSS growth MB"], table_rows, "llrrrrrr"))
+                                 "RSS growth MB"], table_rows, "llrrrrrr"))
     size = (480, 640)
     _backgrounds(size)
     pipeline(size, 20)  # warm-up
@@ -118,10 +118,10 @@ def rows(quick: bool = False, repeat: int | None = None, frames: int | None = No
                          [(n, harness.ms(timing[n].median), f"{1e3 * timing[n].median / n:.2f}", harness.mb(memory[n]["traced"]),
                            harness.mb(memory[n]["rss"])) for n in (short, long)]))
     targets = [harness.target("differencing pipeline memory flat with video length (unit 1, scaling)",
-                        "traced peak grows by less than one frame",
-                        f"{memory[short]['traced'] / 1e6:.2f} MB at {short} frames, "
-                        f"{memory[long]['traced'] / 1e6:.2f} MB at {long} ({growth / 1e3:+.1f} kB)",
-                        growth < frame_bytes)]
+                              "traced peak grows by less than one frame",
+                              f"{memory[short]['traced'] / 1e6:.2f} MB at {short} frames, "
+                              f"{memory[long]['traced'] / 1e6:.2f} MB at {long} ({growth / 1e3:+.1f} kB)",
+                              growth < frame_bytes)]
     worst = max(float(r[5]) for r in table_rows)
     notes = [f"Largest 'vs smallest' (time per pixel relative to the smallest size): {worst:.2f}. Above 1, the larger "
              "frames no longer fit the caches; below 1, fixed per-call costs dominate at the smallest size."]

@@ -92,7 +92,7 @@ def speed_table(rows) -> str:
                      fmt_seconds(r["ours_median"]), fmt_seconds(r["ours_min"]),
                      fmt_seconds(r.get("peer_median")), fmt_seconds(r.get("peer_min")), ratio, r.get("note", "")])
     return harness.md_table(["comparison", "ours", "peer", "input", "runs", "ours median", "ours min", "peer median",
-                       "peer min", "speed-up", "note"], body, "llllrrrrrrl")
+                             "peer min", "speed-up", "note"], body, "llllrrrrrrl")
 
 
 def speed_summary(rows) -> str:
@@ -108,8 +108,8 @@ def speed_summary(rows) -> str:
 def targets_table(targets) -> str:
     mark = {True: "met", False: "**not met**", None: "not measured"}
     return harness.md_table(["target", "goal", "measured", "verdict", "why"],
-                      [[t["name"], t["goal"], t["measured"], mark[t["met"]], t.get("why", "")] for t in targets],
-                      "lllll")
+                            [[t["name"], t["goal"], t["measured"], mark[t["met"]], t.get("why", "")] for t in targets],
+                            "lllll")
 
 
 def report(results: dict, context: dict) -> str:
@@ -134,10 +134,10 @@ def report(results: dict, context: dict) -> str:
                   "figures.", ""]
     lines += ["## Machine", "",
               harness.md_table(["", ""], [["CPU", m["cpu"]], ["cores", f"{m['cores']} ({m['usable_cores']} usable)"],
-                                    ["memory", f"{m['memory_gib']:.1f} GiB" if m["memory_gib"] else "unknown"],
-                                    ["OS", m["os"]], ["Python", m["python"]],
-                                    ["OpenCV threads", f"{m['cv2_threads']} (the LK benchmark sets 1)"],
-                                    ["load average at start / end",
+                                          ["memory", f"{m['memory_gib']:.1f} GiB" if m["memory_gib"] else "unknown"],
+                                          ["OS", m["os"]], ["Python", m["python"]],
+                                          ["OpenCV threads", f"{m['cv2_threads']} (the LK benchmark sets 1)"],
+                                          ["load average at start / end",
                                      f"{', '.join(f'{x:.1f}' for x in load0)} / "
                                      f"{', '.join(f'{x:.1f}' for x in load1)}" if load0 and load1 else "unknown"]],
                          "ll"), "",
