@@ -22,7 +22,6 @@ import os
 import re
 import resource
 import shlex
-import subprocess
 import sys
 import time
 from pathlib import Path

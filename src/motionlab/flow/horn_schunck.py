@@ -40,7 +40,6 @@ from typing import Callable
 
 import cv2
 import numpy as np
-from scipy import ndimage
 
 from .._validate import as_float_image, check_number, check_positive_int, same_shape
 from ._coarse_to_fine import _warp, coarse_to_fine, five_point_derivative
