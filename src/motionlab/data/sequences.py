@@ -43,7 +43,7 @@ import numpy as np
 from scipy import ndimage
 
 from .._validate import check_number, check_positive_int, check_seed, check_size
-from .scenes import _check_photo, _fit, load_photo
+from .scenes.textures import check_photo, fit, load_photo
 from .video import LUMA_BGR
 
 __all__ = [
@@ -126,7 +126,7 @@ def _gray(image: np.ndarray) -> np.ndarray:
 def _canvas(image: str, size, margin: int, sigma: float) -> np.ndarray:
     """The continuous model's samples: a gray photo crop of (H + 2 margin, W + 2 margin), presmoothed."""
     H, W = size
-    canvas = _gray(_fit(load_photo(image), (H + 2 * margin, W + 2 * margin)))
+    canvas = _gray(fit(load_photo(image), (H + 2 * margin, W + 2 * margin)))
     if sigma > 0:
         canvas = ndimage.gaussian_filter(canvas, sigma, mode="mirror")
     return canvas
@@ -186,7 +186,7 @@ def _warp_pair(name, size, forward, inverse, params, *, image, sigma, noise, bri
 
 def _common(size, image, noise, brightness, quantize, seed, sigma):
     size = check_size(size, minimum=MIN_SIZE)
-    _check_photo(image, "image")
+    check_photo(image, "image")
     noise = check_number(noise, "noise", low=0.0)
     brightness = check_number(brightness, "brightness", low=0.0, low_inclusive=False)
     if not isinstance(quantize, (bool, np.bool_)):
@@ -324,7 +324,7 @@ def moving_square(size=(128, 128), shift=(2.0, 1.0), *, square=None, image="came
     side = round(0.4 * min(H, W)) if square is None else check_positive_int(square, "square", minimum=4)
     if side > min(H, W) - 2:
         raise ValueError(f"square must be smaller than the frame (< {min(H, W) - 2}), got {side}")
-    _check_photo(texture, "texture")
+    check_photo(texture, "texture")
     y, x = np.mgrid[0:H, 0:W].astype(np.float64)
     x0, y0 = (W - side) / 2.0, (H - side) / 2.0  # the square covers [x0, x0 + side) x [y0, y0 + side)
 
