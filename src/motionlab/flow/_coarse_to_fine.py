@@ -26,13 +26,15 @@ available, so the level is resampled bilinearly after a Gaussian blur, as ``cv2.
 and the levels' grids are aligned at the image's outer edges instead. :func:`resample_flow` knows
 both alignments.
 
-One sampler serves the warp, the flow resampler and the sparse tracker: spline interpolation of
-the given order (bilinear by default) by ``scipy.ndimage.map_coordinates``, with the image
-extended by repeating its border pixels. The warp's border rule is written once, in :func:`warp`.
+One sampler, :func:`sample`, serves the warp, the octave pyramid's flow resampling and the sparse
+tracker: spline interpolation of the given order (bilinear by default) by
+``scipy.ndimage.map_coordinates``, with the image extended by repeating its border pixels (the
+edge-aligned resampling of the finer pyramid is ``cv2.resize``'s, which is that alignment). The
+warp's border rule is written once, in :func:`warp`.
 
 The five-point derivative :math:`(I(x-2) - 8 I(x-1) + 8 I(x+1) - I(x+2)) / 12` of Barron et al.
-is in :func:`five_point_derivative`, and the pseudocode's central difference it falls back to
-near the border in :func:`central_difference`.
+is in :func:`five_point_derivative`, with its two border rules (Lucas-Kanade falls back to the
+pseudocode's central difference, :func:`central_difference`; Horn-Schunck repeats the border).
 
 References
 ----------
@@ -63,6 +65,7 @@ __all__ = [
     "gaussian_pyramid",
     "resample_flow",
     "warp",
+    "sample",
     "five_point_derivative",
     "central_difference",
 ]
