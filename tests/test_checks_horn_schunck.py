@@ -496,6 +496,22 @@ def test_hs_iterate_mistakes_get_their_hint(wrong, hint):
         checks.hs_iterate(wrong)
 
 
+@pytest.mark.parametrize("name", ["U0", "V0"])
+def test_hs_iterate_start_modified_in_place_is_named(name):
+    """U0 and V0 are keywords, which the generic in-place watch does not see."""
+    reference = make_iterate()
+
+    def hs_iterate(Ix, Iy, It, alpha=5.0, num_iter=100, U0=None, V0=None):
+        U, V = reference(Ix, Iy, It, alpha, num_iter, U0, V0)
+        start = {"U0": U0, "V0": V0}[name]
+        if start is not None:
+            start[...] = U if name == "U0" else V  # the iteration run on the caller's array
+        return U, V
+
+    with pytest.raises(AssertionError, match=rf"warm start.*modified its argument `{name}` in place"):
+        checks.hs_iterate(hs_iterate)
+
+
 def test_horn_schunck_from_the_students_pieces_passes(capsys):
     """The notebook's two-line horn_schunck: the check's stand-ins supply the pieces."""
     import types
@@ -732,20 +748,30 @@ def test_hs_level_mistakes_get_their_hint(wrong, hint):
         checks.hs_level(wrong)
 
 
-def make_pyramid(*, fine_first=False, same=False, subsample=False, unscaled=False, extra_level=0, fixed_warps=None):
+def make_pyramid(*, fine_first=False, same=False, subsample=False, unscaled=None, extra_level=0, fixed_warps=None,
+                 on_uint8=False):
+    """coarse_to_fine with (at most) one deliberate mistake; ``unscaled`` names how the flow is carried unscaled."""
     import cv2
+    from scipy import ndimage
 
     def coarse_to_fine(I1, I2, levels=4, alpha=5.0, num_iter=100, warps=3):
-        first, second = [np.asarray(I1, dtype=np.float64)], [np.asarray(I2 if not same else I1, dtype=np.float64)]
+        dtype = None if on_uint8 else np.float64
+        first, second = [np.asarray(I1, dtype=dtype)], [np.asarray(I2 if not same else I1, dtype=dtype)]
         for _ in range(levels - 1 + extra_level):
             for pyramid in (first, second):
                 pyramid.append(pyramid[-1][::2, ::2] if subsample else cv2.pyrDown(pyramid[-1]))
         order = list(zip(first, second)) if fine_first else list(zip(first[::-1], second[::-1]))
         U = V = np.zeros(order[0][0].shape)
         for J1, J2 in order:
-            if unscaled:
+            if unscaled == "resize":
                 U = cv2.resize(U, J1.shape[::-1])
                 V = cv2.resize(V, J1.shape[::-1])
+            elif unscaled == "nearest":
+                U, V = (cv2.resize(F, J1.shape[::-1], interpolation=cv2.INTER_NEAREST) for F in (U, V))
+            elif unscaled == "zoom":
+                U, V = (ndimage.zoom(F, np.divide(J1.shape, F.shape), order=1) for F in (U, V))
+            elif unscaled == "pyrUp":
+                U, V = (F if F.shape == J1.shape else cv2.pyrUp(F, dstsize=J1.shape[::-1]) for F in (U, V))
             else:
                 U, V = upsample_flow(U, V, J1.shape)  # noqa: F821 - the course's stands in
             U, V = hs_level(J1, J2, U, V, alpha, num_iter, warps if fixed_warps is None else fixed_warps)  # noqa: F821
@@ -759,7 +785,7 @@ def make_pyramid(*, fine_first=False, same=False, subsample=False, unscaled=Fals
 
 
 def test_coarse_to_fine_correct_implementations_pass(capsys):
-    assert checks.coarse_to_fine(make_pyramid()) == 3
+    assert checks.coarse_to_fine(make_pyramid()) == 4
     import cv2
 
     def by_index(I1, I2, levels=4, alpha=5.0, num_iter=100, warps=3):
@@ -777,15 +803,19 @@ def test_coarse_to_fine_correct_implementations_pass(capsys):
             level -= 1
         return U, V
 
-    assert checks.coarse_to_fine(by_index) == 3
-    assert capsys.readouterr().out == "coarse_to_fine: 3 cases passed\n" * 2
+    assert checks.coarse_to_fine(by_index) == 4
+    assert capsys.readouterr().out == "coarse_to_fine: 4 cases passed\n" * 2
 
 
 PYRAMID_MISTAKES = [
     ("finest level first", make_pyramid(fine_first=True), r"starts at the finest level"),
     ("one pyramid for both frames", make_pyramid(same=True), r"same frame"),
     ("subsampled without blur", make_pyramid(subsample=True), r"without blurring"),
-    ("flow resized but not scaled", make_pyramid(unscaled=True), r"not scaled"),
+    ("flow resized but not scaled", make_pyramid(unscaled="resize"), r"not scaled"),
+    ("flow carried by nearest neighbour, not scaled", make_pyramid(unscaled="nearest"), r"not scaled"),
+    ("flow carried by ndimage.zoom, not scaled", make_pyramid(unscaled="zoom"), r"not scaled"),
+    ("flow carried by cv2.pyrUp, not scaled", make_pyramid(unscaled="pyrUp"), r"not scaled"),
+    ("pyramid built on uint8", make_pyramid(on_uint8=True), r"built on the uint8 frames.*Work in float64"),
     ("one level too many", make_pyramid(extra_level=1), r"pyramid has 4 levels, but levels was 3"),
     ("warps fixed at 3", make_pyramid(fixed_warps=3), r"always warps 3 times"),
 ]

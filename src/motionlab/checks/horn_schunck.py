@@ -24,6 +24,8 @@ to be replaced by the library's public flow upsampler once the coarse-to-fine re
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import cv2
 import numpy as np
 
@@ -227,25 +229,25 @@ def _hs_level(I1, I2, U, V, alpha=5.0, num_iter=100, warps=3, *, sign=1.0, swap=
     return U, V
 
 
-def _pyramid(image, levels, reduce="pyrdown"):
-    pyramid = [np.asarray(image, dtype=np.float64)]
+def _pyramid(image, levels, reduce="pyrdown", float_first=True):
+    pyramid = [np.asarray(image, dtype=np.float64) if float_first else np.asarray(image)]
     for _ in range(levels - 1):
         previous = pyramid[-1]
         if reduce == "pyrdown":
             pyramid.append(cv2.pyrDown(previous))
         else:  # every second pixel, no blur
             pyramid.append(previous[::2, ::2].copy())
-    return pyramid
+    return [np.asarray(level, dtype=np.float64) for level in pyramid]
 
 
 def _coarse_to_fine(I1, I2, levels=4, alpha=5.0, num_iter=100, warps=3, *, reduce="pyrdown", fine_first=False,
-                    same_pyramid=False, scale_flow=True, fixed_warps=None):
+                    same_pyramid=False, scale_flow=True, fixed_warps=None, float_first=True):
     """Horn-Schunck coarse to fine: cv2.pyrDown pyramids, zero flow at the top, then upsample and refine.
 
     The reference of ``coarse_to_fine``; the keywords make its usual mistakes.
     """
-    first = _pyramid(I1, levels, reduce)
-    second = first if same_pyramid else _pyramid(I2, levels, reduce)
+    first = _pyramid(I1, levels, reduce, float_first)
+    second = first if same_pyramid else _pyramid(I2, levels, reduce, float_first)
     order = range(levels) if fine_first else range(levels - 1, -1, -1)
     U = V = np.zeros(first[-1].shape if not fine_first else first[0].shape)
     for level in order:
@@ -712,6 +714,41 @@ def _iterate_reference(Ix, Iy, It, alpha=5.0, num_iter=100, U0=None, V0=None):
     return flow.hs_iterate(Ix, Iy, It, alpha=alpha, num_iter=num_iter, U0=U0, V0=V0, dtype=np.float64)
 
 
+@dataclass
+class _KeywordsWatched(Case):
+    """A case that keeps the keyword arguments it hands to the student (the first copy it makes).
+
+    run_check sees only positional arguments modified in place; U0 and V0 are keywords.
+    """
+
+    handed_out: list = field(default_factory=list)
+
+    def copy_inputs(self):
+        args, kwargs = super().copy_inputs()
+        self.handed_out.append(kwargs)
+        return args, kwargs
+
+
+def _keyword_modified(case) -> str | None:
+    """The keyword array (U0, V0) that the student's call changed in place, if any."""
+    given = case.handed_out[0] if getattr(case, "handed_out", None) else {}
+    for name, original in case.kwargs.items():
+        after = given.get(name)
+        if isinstance(original, np.ndarray) and isinstance(after, np.ndarray) and not (
+                original.shape == after.shape and np.array_equal(original, after, equal_nan=True)):
+            return name
+    return None
+
+
+def _compare_iterate(actual, expected, case):
+    name = _keyword_modified(case)
+    if name:
+        return (f"your function modified its argument `{name}` in place, which the docstring says is not "
+                f"modified. Start from a copy (for example np.array({name}, dtype=np.float64)); the caller's "
+                f"flow must not change.")
+    return compare_tuple_of_arrays(("U", "V"), atol=ATOL, rtol=1e-7)(actual, expected, case)
+
+
 def _hint_warm_start(actual, expected, case):
     if case.kwargs.get("U0") is not None and _matches_variant(actual, case, warm=False):
         return "your iteration starts from zero and ignores U0 and V0: start from the flow they give."
@@ -722,6 +759,7 @@ def hs_iterate(student):
     """Check the student's ``hs_iterate(Ix, Iy, It, alpha, num_iter, U0, V0)`` -> ``(U, V)``.
 
     The student's ``hs_average``, if it calls it, is replaced by the course's while the check runs.
+    U0 and V0, passed as keywords, must come back unchanged.
     """
     frames = [_smooth_pair((10, 12), (0.4, -0.3), 70), _smooth_pair((7, 13), (-0.2, 0.5), 71),
               _smooth_pair((8, 11), (0.3, 0.2), 72)]
@@ -736,12 +774,12 @@ def hs_iterate(student):
              dict(alpha=0.5, num_iter=9)),
         Case("num_iter=0 returns the initial flow, zero", a, dict(alpha=10.0, num_iter=0)),
         Case("num_iter=1, a single Jacobi step", b, dict(alpha=2.0, num_iter=1)),
-        Case("a warm start from a random flow (U0, V0), num_iter=5", a, dict(alpha=4.0, num_iter=5, U0=U0, V0=V0)),
-        Case("num_iter=0 from (U0, V0) returns them", a, dict(alpha=4.0, num_iter=0, U0=U0, V0=V0)),
+        _KeywordsWatched("a warm start from a random flow (U0, V0), num_iter=5", a,
+                         dict(alpha=4.0, num_iter=5, U0=U0, V0=V0)),
+        _KeywordsWatched("num_iter=0 from (U0, V0) returns them", a, dict(alpha=4.0, num_iter=0, U0=U0, V0=V0)),
         Case("num_iter=37, alpha=20", a, dict(alpha=20.0, num_iter=37)),
     ]
-    return run_check("hs_iterate", student, _iterate_reference, cases,
-                     compare=compare_tuple_of_arrays(("U", "V"), atol=ATOL, rtol=1e-7),
+    return run_check("hs_iterate", student, _iterate_reference, cases, compare=_compare_iterate,
                      hints=[_hint_swapped, _hint_alpha_not_squared, _hint_kernel, _hint_warm_start,
                             _hint_fixed_iterations, _hint_update, _hint_border, _hint_no_average, _hint_sweep],
                      forbidden=_FROM_SCRATCH, stand_ins={"hs_average": _average_stand_in})
@@ -914,6 +952,9 @@ def hs_level(student):
 
 # --------------------------------------------------------------------------- coarse to fine
 
+_UNSCALED = ("the flow is resized between levels but not scaled; upsample it with upsample_flow, which "
+             "multiplies it by the ratio of the sizes (a motion of 1 coarse pixel is 2 fine ones).")
+
 _PYRAMID_MISTAKES = [
     (dict(fine_first=True), "your loop starts at the finest level. Coarse to fine starts at the smallest image, "
                             "where the motion is below a pixel, and carries its flow down to the finer levels."),
@@ -921,8 +962,9 @@ _PYRAMID_MISTAKES = [
                               "for I2."),
     (dict(reduce="subsample"), "your pyramid takes every second pixel without blurring first; use cv2.pyrDown, "
                                "which blurs before halving (without the blur, fine texture aliases)."),
-    (dict(scale_flow=False), "the flow is resized between levels but not scaled; upsample it with upsample_flow, "
-                             "which multiplies it by the ratio of the sizes."),
+    (dict(scale_flow=False), _UNSCALED),
+    (dict(float_first=False), "your pyramid is built on the uint8 frames, so cv2.pyrDown rounds every coarser "
+                              "level to whole grey levels. Work in float64: convert the frames before reducing them."),
 ]
 
 
@@ -941,7 +983,17 @@ def _hint_pyramid(actual, expected, case):
                     f"size too, so the frames are reduced levels - 1 times.")
     if _pair_close(actual, _coarse_to_fine(I1, I2, levels=levels, **kwargs, fixed_warps=3), atol=_LEVEL_ATOL):
         return f"your function always warps 3 times; pass warps (here {case.kwargs['warps']}) on to hs_level."
+    # an unscaled carry by another interpolation (nearest, ndimage.zoom, cv2.pyrUp) lands near the unscaled
+    # reference and far from the right one
+    if levels > 1 and all(np.shape(a) == np.shape(e) for a, e in zip(actual, expected)):
+        unscaled = _coarse_to_fine(I1, I2, levels=levels, **kwargs, scale_flow=False)
+        if _mean_distance(actual, unscaled) < 0.25 * _mean_distance(actual, expected):
+            return _UNSCALED
     return None
+
+
+def _mean_distance(a, b) -> float:
+    return float(np.mean(np.hypot(np.asarray(a[0]) - b[0], np.asarray(a[1]) - b[1])))
 
 
 def coarse_to_fine(student):
@@ -952,12 +1004,14 @@ def coarse_to_fine(student):
     """
     a1, a2 = _smooth_pair((20, 24), (2.5, -1.5), 60)
     b1, b2 = _smooth_pair((17, 22), (-1.8, 2.2), 61)
+    u1, u2 = (np.clip(np.rint(f), 0, 255).astype(np.uint8) for f in _smooth_pair((20, 24), (-2.2, 1.4), 62))
     cases = [
         Case("a 20x24 pattern moved by (2.5, -1.5), 3 levels", (a1, a2), dict(levels=3, alpha=5.0, num_iter=10,
                                                                                 warps=2)),
         Case("an odd-sized 17x22 pair moved by (-1.8, 2.2), 2 levels, one warp", (b1, b2),
              dict(levels=2, alpha=3.0, num_iter=8, warps=1)),
         Case("levels=1: one level, from zero", (b1, b2), dict(levels=1, alpha=5.0, num_iter=8, warps=2)),
+        Case("uint8 frames moved by (-2.2, 1.4), 3 levels", (u1, u2), dict(levels=3, alpha=5.0, num_iter=10, warps=2)),
     ]
     return run_check("coarse_to_fine", student, _coarse_to_fine, cases,
                      compare=compare_tuple_of_arrays(("U", "V"), atol=_LEVEL_ATOL, rtol=1e-6), hints=[_hint_pyramid],
