@@ -30,6 +30,7 @@ import cv2
 import numpy as np
 
 from ._core import Case, close, compare_arrays, compare_tuple_of_arrays, run_check
+from ..flow._coarse_to_fine import resample_flow
 
 __all__ = ["hs_derivatives", "hs_average", "horn_schunck_energy", "hs_iterate", "horn_schunck", "upsample_flow",
            "hs_level", "coarse_to_fine"]
@@ -170,8 +171,8 @@ def _hs_stand_in(I1, I2, alpha=5.0, num_iter=100):
 def _upsample_flow(U, V, shape, *, interpolation=cv2.INTER_LINEAR, scale=True, factors="each"):
     """The flow (U, V) resampled to ``shape`` (bilinear, pixel centres aligned) and scaled with the image.
 
-    The reference of ``upsample_flow`` (to be replaced by the library's public flow upsampler
-    once the coarse-to-fine refactor has one); the keywords make its usual mistakes.
+    Equal to the library's ``resample_flow`` (the check's reference) with the default keywords,
+    which make the exercise's usual mistakes for the hints.
     """
     U, V = np.asarray(U, dtype=np.float64), np.asarray(V, dtype=np.float64)
     height, width = int(shape[0]), int(shape[1])
@@ -876,7 +877,7 @@ def upsample_flow(student):
         Case("a 3x4 flow to 6x12 (the width tripled, the height doubled)", (U1, V1, (6, 12))),
         Case("the same shape: the flow unchanged", (U2, V2, (4, 5))),
     ]
-    return run_check("upsample_flow", student, _upsample_flow, cases,
+    return run_check("upsample_flow", student, resample_flow, cases,
                      compare=compare_tuple_of_arrays(("U", "V"), atol=1e-9), hints=[_hint_upsample],
                      forbidden=_FLOW_SHORTCUTS)
 

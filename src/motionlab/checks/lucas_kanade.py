@@ -936,20 +936,7 @@ def angular_error(student):
 
 def _reference_warp(image, U, V):
     """``flow.warp(image, U, V)``: bilinear, NaN where (x + U, y + V) is outside the image."""
-    flow = _flow()
-    if hasattr(flow, "warp"):
-        return flow.warp(image, U, V)
-    # Until flow.warp lands (the library's refactor), the same rule written here.
-    from scipy import ndimage
-
-    image = np.asarray(image, dtype=np.float64)
-    rows, cols = np.indices(image.shape, dtype=np.float64)
-    rows, cols = rows + np.asarray(V, dtype=np.float64), cols + np.asarray(U, dtype=np.float64)
-    outside = ((rows < 0) | (rows > image.shape[0] - 1) | (cols < 0) | (cols > image.shape[1] - 1)
-               | ~np.isfinite(rows + cols))
-    out = ndimage.map_coordinates(image, [np.nan_to_num(rows), np.nan_to_num(cols)], order=1, mode="nearest")
-    out[outside] = np.nan
-    return out
+    return _flow().warp(image, U, V)
 
 
 def _warp_variant(image, U, V, *, sign=1.0, swap=False, order=1, clamp=False, swap_fractions=False):
