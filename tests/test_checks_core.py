@@ -141,17 +141,21 @@ def test_tolerance_per_case():
 
 # --------------------------------------------------------------- the to_gray check both ways
 
+TO_GRAY_CASES = 6  # the cases the check runs: a change to its list must show here
+
+
 def correct_to_gray(frame):
     return np.rint(frame.astype(np.float64) @ [0.114, 0.587, 0.299]).astype(np.uint8)
 
 
-def test_to_gray_check_passes_a_correct_implementation_and_matches_opencv():
-    checks.to_gray(correct_to_gray)
+def test_to_gray_check_passes_a_correct_implementation_and_matches_opencv(capsys):
+    assert checks.to_gray(correct_to_gray) == TO_GRAY_CASES
+    assert capsys.readouterr().out == f"to_gray: {TO_GRAY_CASES} cases passed\n"
     frame = np.random.default_rng(3).integers(0, 256, (31, 17, 3), dtype=np.uint8)
     assert np.abs(correct_to_gray(frame).astype(int) - cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)).max() <= 1
 
 
-def test_to_gray_check_passes_opencvs_fixed_point_rounding():
+def test_to_gray_check_passes_opencvs_fixed_point_rounding(capsys):
     """OpenCV's own arithmetic (14-bit fixed point) passes, including the exact rounding case."""
     def fixed_point(frame):
         b, g, r = (frame[..., i].astype(np.int64) for i in range(3))
@@ -159,7 +163,8 @@ def test_to_gray_check_passes_opencvs_fixed_point_rounding():
 
     frame = np.random.default_rng(4).integers(0, 256, (23, 19, 3), dtype=np.uint8)
     assert np.array_equal(fixed_point(frame), cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY))
-    checks.to_gray(fixed_point)
+    assert checks.to_gray(fixed_point) == TO_GRAY_CASES
+    assert capsys.readouterr().out == f"to_gray: {TO_GRAY_CASES} cases passed\n"
 
 
 @pytest.mark.parametrize("wrong, hint", [
