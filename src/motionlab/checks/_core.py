@@ -43,6 +43,8 @@ __all__ = [
     "TIME_LIMIT_PATTERN",
     "presented",
     "close",
+    "with_stand_ins",
+    "unwatched",
     "hint_transposed",
     "hint_negated",
     "hint_swapped_pair",
@@ -303,8 +305,11 @@ def _fail(name: str, message: str):
     raise CheckFailure(f"{name}: {message}") from None
 
 
-def _with_stand_ins(student: Callable, stand_ins: dict[str, Callable]) -> Callable:
+def with_stand_ins(student: Callable, stand_ins: dict[str, Callable]) -> Callable:
     """The student's function with some global names bound to other functions.
+
+    ``run_check(stand_ins=...)`` uses it; so does a check that calls the student's function
+    itself (a hint that runs it again on other inputs, a wrapper that explains an exception).
 
     The copy shares the student's code, defaults and closure; only the global namespace it
     looks names up in differs (a shallow copy of the notebook's, with the stand-ins on top).
@@ -312,7 +317,7 @@ def _with_stand_ins(student: Callable, stand_ins: dict[str, Callable]) -> Callab
     if not isinstance(student, types.FunctionType):
         return student
     namespace = dict(student.__globals__)
-    namespace.update({name: _unwatched(reference) for name, reference in stand_ins.items()})
+    namespace.update({name: unwatched(reference) for name, reference in stand_ins.items()})
     copy_ = types.FunctionType(student.__code__, namespace, student.__name__, student.__defaults__,
                                student.__closure__)
     copy_.__kwdefaults__ = student.__kwdefaults__
@@ -320,7 +325,7 @@ def _with_stand_ins(student: Callable, stand_ins: dict[str, Callable]) -> Callab
     return copy_
 
 
-def _unwatched(reference: Callable) -> Callable:
+def unwatched(reference: Callable) -> Callable:
     """``reference`` with the forbidden-call watch paused while it runs.
 
     A stand-in is the course's own code, which may use exactly what the exercise forbids
@@ -461,7 +466,7 @@ def run_check(
     compare = compare or compare_arrays()
     watched = _Forbidden(list(forbidden))
     if stand_ins:
-        student = _with_stand_ins(student, stand_ins)
+        student = with_stand_ins(student, stand_ins)
     for case in cases:
         args, kwargs = case.copy_inputs()
         before = copy.deepcopy(args)

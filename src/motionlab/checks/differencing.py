@@ -30,7 +30,7 @@ import numpy as np
 
 import functools
 
-from ._core import Case, _with_stand_ins, compare_arrays, describe, run_check
+from ._core import Case, with_stand_ins, compare_arrays, describe, run_check
 
 __all__ = ["frame_difference", "threshold_mask", "clean_mask", "motion_boxes", "three_frame_mask",
            "running_average_step", "annotate_motion", "detection_counts"]
@@ -1059,7 +1059,7 @@ def annotate_motion(student):
     if callable(student):
         stand_ins = {**_stand_ins("threshold_mask", "clean_mask", "motion_boxes"),
                      "frame_difference": _paced_frame_difference}
-        watched = _stream_errors(_with_stand_ins(student, stand_ins))
+        watched = _stream_errors(with_stand_ins(student, stand_ins))
     return run_check("annotate_motion", watched, _reference("annotate_motion"), cases, compare=_compare_am,
                      hints=[_hint_am_count, _hint_am_first, _hint_am_blur],
                      forbidden=[f"{_REFERENCE}.annotate_motion", f"{_REFERENCE}.detect_motion",

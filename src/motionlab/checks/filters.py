@@ -43,7 +43,8 @@ import sysconfig
 import numpy as np
 
 from .. import filters as _ref
-from ._core import Case, _unwatched, _with_stand_ins, close, compare_arrays, compare_tuple_of_arrays, hint_transposed, run_check
+from ._core import (Case, close, compare_arrays, compare_tuple_of_arrays, hint_transposed, run_check, unwatched,
+                    with_stand_ins)
 
 __all__ = ["correlate2d", "correlate_separable", "sobel_gradients", "prewitt_gradients", "gradient_magnitude",
            "gradient_orientation", "orientation_error", "gaussian_kernel", "moving_edges"]
@@ -135,7 +136,7 @@ def _hint_not_numeric(actual, expected, case):
 
 def _hint_uint8_only(student, stand_ins=None):
     """Right on a float copy of the inputs, wrong on the uint8 ones: uint8 arithmetic wrapped around."""
-    run = _with_stand_ins(student, stand_ins) if stand_ins else student
+    run = with_stand_ins(student, stand_ins) if stand_ins else student
 
     def hint(actual, expected, case):
         if not any(isinstance(a, np.ndarray) and a.dtype == np.uint8 for a in case.args) or close(actual, expected):
@@ -891,8 +892,8 @@ def moving_edges(student):
 # --------------------------------------------------------------------------- orientation_error
 
 # Arguments of the student's function, not stand-ins: the watch must be paused inside them here.
-_SOBEL = _unwatched(_ref.sobel_gradients)
-_PREWITT = _unwatched(_ref.prewitt_gradients)
+_SOBEL = unwatched(_ref.sobel_gradients)
+_PREWITT = unwatched(_ref.prewitt_gradients)
 
 
 # The angle between the measured orientation and theta, reduced in one of the ways a student might.

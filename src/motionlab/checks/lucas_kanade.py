@@ -22,7 +22,7 @@ import importlib
 
 import numpy as np
 
-from ._core import (Case, _with_stand_ins, close, compare_arrays, compare_tuple_of_arrays, hint_swapped_pair,
+from ._core import (Case, with_stand_ins, close, compare_arrays, compare_tuple_of_arrays, hint_swapped_pair,
                     run_check)
 
 __all__ = ["compute_gradients", "extract_local_region", "solve_linear_system", "lucas_kanade_optical_flow",
@@ -88,7 +88,7 @@ def _catching(func, stand_ins=None):
     stand-ins are bound here, on the student's own function (the wrapper has no globals of theirs).
     """
     if stand_ins:
-        func = _with_stand_ins(func, stand_ins)
+        func = with_stand_ins(func, stand_ins)
 
     @functools.wraps(func)
     def call(*args, **kwargs):
