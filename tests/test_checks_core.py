@@ -298,3 +298,19 @@ def test_a_stand_in_may_use_what_the_exercise_forbids(capsys):
     with pytest.raises(AssertionError, match="calls cv2.cvtColor"):
         run_check("sneaky", sneaky["sneaky"], lambda f: upstream_reference(f) // 2, GRAY,
                   forbidden=["cv2.cvtColor"], stand_ins={"upstream": upstream_reference})
+
+
+def test_compare_number_accepts_one_close_number_and_names_what_came_back():
+    from motionlab.checks._core import compare_number
+
+    compare = compare_number(atol=1e-6, unit="frames")
+    assert compare(2.0000001, 2.0, None) is None
+    assert compare(np.float32(2.0), 2.0, None) is None
+    assert compare(np.array(2.0), 2.0, None) is None
+    assert compare(np.inf, np.inf, None) is None and compare(np.nan, np.nan, None) is None
+    assert compare(2.1, 2.0, None) == "expected 2 frames, got 2.1 frames"
+    assert compare(np.nan, 2.0, None) == "expected 2 frames, got nan frames"
+    assert "array of shape (3,)" in compare(np.ones(3), 2.0, None)
+    assert "expected one number" in compare(True, 1.0, None)
+    assert "expected one number" in compare("2", 2.0, None)
+    assert "expected one number" in compare(None, 2.0, None)

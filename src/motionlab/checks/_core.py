@@ -37,6 +37,7 @@ __all__ = [
     "run_check",
     "compare_arrays",
     "compare_tuple_of_arrays",
+    "compare_number",
     "describe",
     "NOT_IMPLEMENTED",
     "TIME_LIMIT",
@@ -153,6 +154,31 @@ def compare_tuple_of_arrays(names: Sequence[str], *, atol: float = 0.0, rtol: fl
             if problem:
                 return f"{name}: {problem}"
         return None
+
+    return compare
+
+
+def compare_number(*, atol: float = 1e-9, rtol: float = 1e-9, unit: str = ""):
+    """A comparison for an exercise that returns one number (a float, or a 0-d array).
+
+    ``unit`` is named beside the numbers in the message ("rad", "frames"). Infinities and NaN
+    equal themselves; a bool, a string, a longer array or anything else that is not a number is
+    refused.
+    """
+    suffix = f" {unit}" if unit else ""
+
+    def compare(actual, expected, case):
+        if isinstance(actual, np.ndarray) and actual.shape != ():
+            return f"expected one number (a float), got an array of shape {actual.shape}"
+        if isinstance(actual, (bool, np.bool_, str, bytes)):
+            return f"expected one number (a float), got {describe(actual)}"
+        try:
+            value = float(actual)
+        except (TypeError, ValueError):
+            return f"expected one number (a float), got {describe(actual)}"
+        if value == expected or np.isclose(value, expected, atol=atol, rtol=rtol, equal_nan=True):
+            return None
+        return f"expected {expected:.6g}{suffix}, got {value:.6g}{suffix}"
 
     return compare
 

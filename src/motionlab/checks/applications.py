@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._core import Case, close, compare_arrays, describe, hint_transposed, run_check
+from ._core import Case, close, compare_arrays, compare_number, describe, hint_transposed, run_check
 
 __all__ = ["moving_average", "stabilizing_corrections", "iou_matrix", "associate", "box_motion",
            "dominant_motion", "classify_swipe", "focus_of_expansion", "time_to_contact"]
@@ -743,18 +743,6 @@ def focus_of_expansion(student):
 
 # ------------------------------------------------------------------ time_to_contact (navigation)
 
-def _compare_tau(actual, expected, case):
-    try:
-        tau = float(actual)
-    except (TypeError, ValueError):
-        return f"expected a float (frames), got {describe(actual)}"
-    if np.isinf(expected) and tau == expected:
-        return None
-    if not np.isfinite(tau) or abs(tau - expected) > 1e-6 * max(1.0, abs(expected)):
-        return f"expected tau = {expected:.6g} frames, got {tau:.6g}"
-    return None
-
-
 def _hint_time_to_contact(actual, expected, case):
     try:
         tau = float(actual)
@@ -818,5 +806,5 @@ def time_to_contact(student):
         Case("no motion at all", (np.zeros((10, 12)), np.zeros((10, 12)))),
         Case("noise, and a region that recedes (negative divergence)", (U6, V6)),
     ]
-    return run_check("time_to_contact", student, reference, cases, compare=_compare_tau,
+    return run_check("time_to_contact", student, reference, cases, compare=compare_number(atol=1e-6, rtol=1e-6, unit="frames"),
                      hints=[_hint_time_to_contact], forbidden=["motionlab.flow.egomotion"])

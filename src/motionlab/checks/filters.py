@@ -43,8 +43,8 @@ import sysconfig
 import numpy as np
 
 from .. import filters as _ref
-from ._core import (Case, close, compare_arrays, compare_tuple_of_arrays, hint_transposed, run_check, unwatched,
-                    with_stand_ins)
+from ._core import (Case, close, compare_arrays, compare_number, compare_tuple_of_arrays, hint_transposed, run_check,
+                    unwatched, with_stand_ins)
 
 __all__ = ["correlate2d", "correlate_separable", "sobel_gradients", "prewitt_gradients", "gradient_magnitude",
            "gradient_orientation", "orientation_error", "gaussian_kernel", "moving_edges"]
@@ -954,14 +954,7 @@ def orientation_error(student):
     # to pixel, so the median, the mean and each border give different numbers; on the first case every
     # mistake in the catalogue gives a number of its own, so the first failure names the right one.
 
-    def compare(actual, expected, case):
-        if isinstance(actual, np.ndarray) and actual.ndim == 0:
-            actual = float(actual)
-        if not isinstance(actual, (float, np.floating)) or isinstance(actual, bool):
-            return f"expected a float (the median error in radians), got {type(actual).__name__}"
-        if not abs(actual - expected) <= 1e-9:
-            return f"expected {expected:.6g} rad, got {actual:.6g}"
-        return None
+    compare = compare_number(atol=1e-9, rtol=0.0, unit="rad")
 
     def when(alternative, message):
         def hint(actual, expected, case):

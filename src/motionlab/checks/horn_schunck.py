@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from ._core import Case, close, compare_arrays, compare_tuple_of_arrays, run_check
+from ._core import Case, close, compare_arrays, compare_number, compare_tuple_of_arrays, run_check
 from ..flow._coarse_to_fine import resample_flow
 
 __all__ = ["hs_derivatives", "hs_average", "horn_schunck_energy", "hs_iterate", "horn_schunck", "upsample_flow",
@@ -516,15 +516,9 @@ def _hint_energy(actual, expected, case):
     return None
 
 
-def _compare_scalar(actual, expected, case):
+def _hint_energy_array(actual, expected, case):
     if isinstance(actual, np.ndarray) and actual.shape != ():
-        return f"expected one number (a float), got an array of shape {actual.shape}: sum over the pixels"
-    try:
-        value = float(actual)
-    except (TypeError, ValueError):
-        return f"expected a float, got {type(actual).__name__}"
-    if not np.isclose(value, expected, rtol=1e-9, atol=1e-9):
-        return f"expected {expected:.10g}, got {value:.10g}"
+        return "the energy is one number: sum the data and smoothness terms over the pixels."
     return None
 
 
@@ -543,8 +537,8 @@ def horn_schunck_energy(student):
         Case("a random flow on a non-square 5x9 pair, alpha=0.5", (b1, b2, Ub, Vb, 0.5)),
         Case("u a ramp along x, v a random field, alpha=2", (a1, a2, ramp, Va, 2.0)),
     ]
-    return run_check("horn_schunck_energy", student, _energy_reference, cases, compare=_compare_scalar,
-                     hints=[_hint_energy], forbidden=_FROM_SCRATCH,
+    return run_check("horn_schunck_energy", student, _energy_reference, cases, compare=compare_number(atol=1e-9),
+                     hints=[_hint_energy_array, _hint_energy], forbidden=_FROM_SCRATCH,
                      stand_ins={"hs_derivatives": _cube_stand_in, "hs_average": _average_stand_in})
 
 

@@ -22,8 +22,8 @@ import importlib
 
 import numpy as np
 
-from ._core import (Case, with_stand_ins, close, compare_arrays, compare_tuple_of_arrays, hint_swapped_pair,
-                    run_check)
+from ._core import (Case, close, compare_arrays, compare_number, compare_tuple_of_arrays, hint_swapped_pair,
+                    run_check, with_stand_ins)
 
 __all__ = ["compute_gradients", "extract_local_region", "solve_linear_system", "lucas_kanade_optical_flow",
            "lucas_kanade_vectorized", "endpoint_error", "angular_error", "warp", "coarse_to_fine_lucas_kanade"]
@@ -813,20 +813,6 @@ def _error_cases():
     ]
 
 
-def _compare_number(atol):
-    def compare(actual, expected, case):
-        try:
-            value = float(actual)
-        except (TypeError, ValueError):
-            return f"expected a number (a float), got {type(actual).__name__}"
-        if np.isnan(value) and not np.isnan(expected):
-            return f"expected {expected:.6g}, got NaN"
-        if not np.isclose(value, expected, atol=atol, rtol=1e-9):
-            return f"expected {expected:.6g}, got {value:.6g}"
-        return None
-    return compare
-
-
 def _known(U, V, truth, valid=None):
     truth = np.asarray(truth, dtype=np.float64)
     use = np.all(np.isfinite(truth), axis=-1) & np.isfinite(U) & np.isfinite(V)
@@ -921,14 +907,14 @@ def _hint_angular(actual, expected, case):
 def endpoint_error(student):
     """Check ``endpoint_error(U, V, truth, valid=None) -> float``: mean distance over the known, estimated pixels."""
     return run_check("endpoint_error", student, _flow().endpoint_error, _error_cases(),
-                     compare=_compare_number(1e-9), hints=[_hint_error_nan, _hint_endpoint],
+                     compare=compare_number(atol=1e-9), hints=[_hint_error_nan, _hint_endpoint],
                      forbidden=["motionlab.flow.metrics"])
 
 
 def angular_error(student):
     """Check ``angular_error(U, V, truth, valid=None) -> float``: Barron's mean angle of (u, v, 1), in degrees."""
     return run_check("angular_error", student, _flow().angular_error, _error_cases(),
-                     compare=_compare_number(1e-7), hints=[_hint_error_nan, _hint_angular],
+                     compare=compare_number(atol=1e-7), hints=[_hint_error_nan, _hint_angular],
                      forbidden=["motionlab.flow.metrics"])
 
 
