@@ -46,7 +46,7 @@ References
 
 from __future__ import annotations
 
-from functools import lru_cache, partial
+from functools import partial
 from typing import Callable
 
 import cv2
@@ -54,6 +54,7 @@ import numpy as np
 
 from .._validate import as_float_image, check_number, check_positive_int, same_shape
 from ._coarse_to_fine import _warp, coarse_to_fine, five_point_derivative, remap_cubic
+from ._sor import MulticolourSOR
 
 __all__ = [
     "HS_AVERAGE_KERNEL",
@@ -272,134 +273,23 @@ def _jacobi(Ix, Iy, It, alpha, num_iter, U, V, tol, callback):
 _HS_NEIGHBOURS = tuple((dy - 1, dx - 1, float(HS_AVERAGE_KERNEL[dy, dx]))
                        for dy in range(3) for dx in range(3) if HS_AVERAGE_KERNEL[dy, dx])
 
-#: The four colour classes of the multicolour SOR, as (row parity, column parity). No two pixels of
-#: a class are 8-neighbours, so a class is updated at once, in Gauss-Seidel order between classes.
-_COLOURS = ((0, 0), (1, 1), (0, 1), (1, 0))
-
 #: The solvers of the Horn-Schunck equations.
 SOLVERS = ("jacobi", "sor")
 
 
-def _sor(A11, A12, A22, B1, B2, neighbours, U, V, omega, num_iter, tol, callback=None, clamp=True):
-    r"""Multicolour successive over-relaxation on the per-pixel 2x2 systems
-
-    .. math::
-
-        (A_p + d_p I)\, w_p = \sum_q c_{pq} w_q - b_p, \qquad d_p = \sum_q c_{pq},
-
-    with ``A_p = [[A11, A12], [A12, A22]]``, ``b_p = (B1, B2)`` and ``neighbours`` a sequence of
-    ``(dy, dx, c)``: ``c`` (a scalar or an (H, W) array) the coefficient of pixel ``p + (dy, dx)``
-    in pixel ``p``'s equation, |dy|, |dx| <= 1. A neighbour outside the image is the nearest
-    border pixel (the replicated border of :func:`hs_average`); ``clamp=False`` skips that rule
-    for coefficients that already vanish beyond the border. Each class of :data:`_COLOURS`
-    is solved exactly (2x2) from the latest values of its neighbours, then over-relaxed by
-    ``omega``. Returns ``(U, V, iterations run)``.
-
-    The image is stored as its four colour classes, each a contiguous array with a frame of
-    zeros (twice as fast as strided views): a neighbour of class ``(a, b)`` in direction
-    ``(dy, dx)`` is class ``((a + dy) % 2, (b + dx) % 2)`` shifted by ``((a + dy) // 2, (b + dx) // 2)``.
-    """
-    height, width = U.shape
-    dtype = U.dtype
-    rows, cols = (height + 1) // 2, (width + 1) // 2
-    pack = partial(_pack, shape=(height, width), dtype=dtype)
-    if all(np.isscalar(c) for _, _, c in neighbours):       # Horn-Schunck's constant weights: computed once
-        constants = tuple((dy, dx, float(c)) for dy, dx, c in neighbours)
-        packed_weights, diagonal = _packed_constant_weights((height, width), np.dtype(dtype).str, constants, clamp)
-    else:
-        weights = _clamped_weights(neighbours, (height, width), dtype) if clamp else \
-            {(dy, dx): np.asarray(c, dtype) for dy, dx, c in neighbours}
-        packed_weights, diagonal = {d: pack(w) for d, w in weights.items()}, pack(sum(weights.values()))
-    m11, m12, m22 = pack(A11) + diagonal, pack(A12), pack(A22) + diagonal
-    det = m11 * m22 - m12 * m12
-    inverse = np.divide(omega, det, out=np.zeros_like(det), where=det != 0)   # inert pixels stay put
-    # omega M^-1 = omega / det [[m22, -m12], [-m12, m11]]: its diagonal (for u, v) and its off-diagonal
-    on_diagonal, off_diagonal = np.stack([m22 * inverse, m11 * inverse]), -m12 * inverse
-    rhs = -np.stack([pack(B1), pack(B2)])
-    Q = np.zeros((2, 2, 2, rows + 2, cols + 2), dtype)   # (u or v, row parity, column parity, framed class)
-    Q[0, :, :, 1:-1, 1:-1], Q[1, :, :, 1:-1, 1:-1] = pack(U), pack(V)
-    classes = []
-    for a, b in _COLOURS:
-        shifted = [((a + dy) % 2, (b + dx) % 2, slice(1 + (a + dy) // 2, 1 + (a + dy) // 2 + rows),
-                    slice(1 + (b + dx) // 2, 1 + (b + dx) // 2 + cols), w[a, b]) for (dy, dx), w in packed_weights.items()]
-        buffers = [np.empty((2, rows, cols), dtype) for _ in range(3)]   # the sum, a product, the step
-        classes.append(((a, b), on_diagonal[:, a, b], off_diagonal[a, b], rhs[:, a, b], shifted, *buffers))
-
-    def unpacked():
-        W = Q[:, :, :, 1:-1, 1:-1].transpose(0, 3, 1, 4, 2).reshape(2, 2 * rows, 2 * cols)[:, :height, :width]
-        return W[0].copy(), W[1].copy()
-
-    for k in range(num_iter):
-        change = 0.0
-        for (a0, b0), diagonal_n, off_n, rhs_n, shifted, total, product, step in classes:
-            np.copyto(total, rhs_n)                 # sum_q c_pq w_q - b_p, for u and v at once
-            for a, b, rs, cs, c in shifted:
-                total += np.multiply(Q[:, a, b, rs, cs], c, out=product)
-            w = Q[:, a0, b0, 1:-1, 1:-1]
-            np.multiply(diagonal_n, total, out=step)          # the 2x2 solve, over-relaxed
-            step += np.multiply(off_n, total[::-1], out=product)
-            step -= np.multiply(w, omega, out=product)
-            w += step
-            if tol:
-                change = max(change, float(np.abs(step).max()))
-        if callback is not None:
-            callback(k + 1, *(x.astype(np.float64) for x in unpacked()))
-        if tol and change < tol:
-            return (*unpacked(), k + 1)
-    return (*unpacked(), num_iter)
-
-
-def _pack(x, shape, dtype):
-    """(2, 2, rows, cols): ``[a, b]`` is the colour class (a, b) of ``x``, on a grid of even sizes (the
-    extra pixels are inert)."""
-    height, width = shape
-    rows, cols = (height + 1) // 2, (width + 1) // 2
-    if (height, width) != (2 * rows, 2 * cols):
-        x, even = np.zeros((2 * rows, 2 * cols), dtype), x
-        x[:height, :width] = even
-    return np.ascontiguousarray(np.reshape(x, (rows, 2, cols, 2)).transpose(1, 3, 0, 2), dtype=dtype)
-
-
-@lru_cache(maxsize=16)
-def _packed_constant_weights(shape, dtype, neighbours, clamp):
-    """The packed weights and their sum for constant coefficients (cached: one pyramid has a few shapes)."""
-    dtype = np.dtype(dtype)
-    weights = _clamped_weights(neighbours, shape, dtype) if clamp else \
-        {(dy, dx): np.full(shape, c, dtype) for dy, dx, c in neighbours}
-    packed = {d: _pack(w, shape, dtype) for d, w in weights.items()}
-    diagonal = _pack(sum(weights.values()), shape, dtype)
-    for array in (*packed.values(), diagonal):
-        array.flags.writeable = False
-    return packed, diagonal
-
-
-def _clamped_weights(neighbours, shape, dtype):
-    """{(dy, dx): (H, W) coefficient} with the replicated border made explicit.
-
-    A neighbour beyond the border is the nearest border pixel: its coefficient moves to the
-    direction that reaches that pixel, or disappears when that pixel is ``p`` itself (it then
-    cancels between the two sides of the equation).
-    """
-    height, width = shape
-    rows, cols = np.arange(height)[:, None], np.arange(width)[None, :]
-    weights = {}
-    for dy, dx, c in neighbours:
-        full = np.broadcast_to(np.asarray(c, dtype), shape)
-        in_y = (rows + dy >= 0) & (rows + dy < height)
-        in_x = (cols + dx >= 0) & (cols + dx < width)
-        for (ey, ex), mask in (((dy, dx), in_y & in_x), ((dy, 0), in_y & ~in_x), ((0, dx), ~in_y & in_x)):
-            if (ey, ex) != (0, 0) and mask.any():
-                weights[ey, ex] = weights.get((ey, ex), 0) + np.where(mask, full, 0).astype(dtype)
-    return weights
-
-
-def _solve(Ix, Iy, It, alpha, num_iter, U, V, tol, callback, solver, omega):
-    """The Horn-Schunck equations from (U, V), by the paper's Jacobi iteration or by SOR."""
+def _solve(Ix, Iy, It, alpha, num_iter, U, V, tol, callback, solver, omega, sor=None):
+    """The Horn-Schunck equations from (U, V), by the paper's Jacobi iteration or by SOR (``sor``: the
+    :class:`~motionlab.flow._sor.MulticolourSOR` of this grid, made here if None)."""
     if solver == "jacobi":
         return _jacobi(Ix, Iy, It, alpha, num_iter, U, V, tol, callback)
-    neighbours = [(dy, dx, alpha ** 2 * w) for dy, dx, w in _HS_NEIGHBOURS]
-    U, V = U.astype(Ix.dtype, copy=False), V.astype(Ix.dtype, copy=False)
-    return _sor(Ix * Ix, Ix * Iy, Iy * Iy, Ix * It, Iy * It, neighbours, U, V, omega, num_iter, tol, callback)
+    sor = sor or _hs_sor(Ix.shape, Ix.dtype)
+    weights = [alpha ** 2 * w for _, _, w in _HS_NEIGHBOURS]
+    return sor.solve(Ix * Ix, Ix * Iy, Iy * Iy, Ix * It, Iy * It, weights, U, V, omega, num_iter, tol, callback)
+
+
+def _hs_sor(shape, dtype):
+    """The multicolour SOR of Horn & Schunck's 8-neighbour average, on this grid."""
+    return MulticolourSOR(shape, dtype, [(dy, dx) for dy, dx, _ in _HS_NEIGHBOURS], clamp=True)
 
 
 def _check_solver(solver, omega):
@@ -603,31 +493,38 @@ def _gradient(image):
     return five_point_derivative(image, axis=1, border="replicate"), five_point_derivative(image, axis=0, border="replicate")
 
 
-def _median(U, size):
+def _median(U, V, size):
+    """Both components through a ``size`` median filter.
+
+    One cv2.medianBlur of the two-channel image (it filters the channels apart) takes little more
+    than half the time of two.
+    """
     if size == 1:
-        return U
-    return cv2.medianBlur(U.astype(np.float32), size).astype(U.dtype)
+        return U, V
+    both = cv2.medianBlur(cv2.merge([U.astype(np.float32, copy=False), V.astype(np.float32, copy=False)]), size)
+    return tuple(x.astype(U.dtype, copy=False) for x in cv2.split(both))
 
 
 def _warped_horn_schunck(J1, J2, U, V, *, alpha, num_iter, warps, median_size, tol, solver="jacobi",
                          omega=1.0, fast_warp=False):
     """The solver of one pyramid level: ``warps`` times, a warp, Jacobi iterations, a median filter."""
     gradient1 = _gradient(J1)
+    sor = _hs_sor(J1.shape, J1.dtype) if solver == "sor" else None
     for _ in range(warps):
-        U, V = _warp_step(J1, J2, gradient1, U, V, alpha, num_iter, tol, solver, omega, fast_warp)
-        U, V = _median(U, median_size), _median(V, median_size)
+        U, V = _warp_step(J1, J2, gradient1, U, V, alpha, num_iter, tol, solver, omega, fast_warp, sor)
+        U, V = _median(U, V, median_size)
     return U, V
 
 
 def _inside(shape, U, V):
     """Pixels whose warped position stays inside the image."""
     height, width = shape
-    xs = np.arange(width)[None, :] + U
-    ys = np.arange(height)[:, None] + V
+    xs = np.arange(width, dtype=U.dtype)[None, :] + U
+    ys = np.arange(height, dtype=V.dtype)[:, None] + V
     return (xs >= 0) & (xs <= width - 1) & (ys >= 0) & (ys <= height - 1)
 
 
-def _warp_step(J1, J2, gradient1, U, V, alpha, num_iter, tol, solver="jacobi", omega=1.0, fast_warp=False):
+def _warp_step(J1, J2, gradient1, U, V, alpha, num_iter, tol, solver="jacobi", omega=1.0, fast_warp=False, sor=None):
     """One warp: linearise brightness constancy around (U, V) and iterate on the whole flow.
 
     With ``J2w = J2(x + U, y + V)``, the constraint for the flow ``(u, v)`` is
@@ -642,7 +539,7 @@ def _warp_step(J1, J2, gradient1, U, V, alpha, num_iter, tol, solver="jacobi", o
     Ix = 0.5 * (gradient1[0] + gx2) * inside
     Iy = 0.5 * (gradient1[1] + gy2) * inside
     It = (J2w - J1) * inside - Ix * U - Iy * V
-    U, V, _ = _solve(Ix, Iy, It, alpha, num_iter, U, V, tol, None, solver, omega)
+    U, V, _ = _solve(Ix, Iy, It, alpha, num_iter, U, V, tol, None, solver, omega, sor)
     return U, V
 
 
@@ -944,6 +841,8 @@ def _robust_level(J1, J2, U, V, *, texture, sigma, structure_weight, lam, epsilo
     gradients = [_gradient(K1) for K1, _, _ in channels]
     hessian = _hessian(gradients[0]) if gamma else None      # gradient constancy on the first channel
     U, V = U.astype(np.float32), V.astype(np.float32)
+    sor = MulticolourSOR(U.shape, np.float32, _FOUR_NEIGHBOURS, clamp=False)
+    system = np.zeros((5, *U.shape), np.float32)          # A11, A12, A22, B1, B2, reused by every update
     for _ in range(warps):
         inside = _inside(J1.shape, U, V).astype(np.float32)
         terms = []                                    # (weight, rows) penalised as psi(sum of the rows' squares)
@@ -953,20 +852,43 @@ def _robust_level(J1, J2, U, V, *, texture, sigma, structure_weight, lam, epsilo
             if gradient:
                 terms.append((gamma, gradient))
         for _ in range(reweights):
-            A11, A12, A22, B1, B2 = (np.zeros_like(U) for _ in range(5))
-            for weight, rows in terms:
-                s2 = sum((a * U + b * V + c) ** 2 for a, b, c in rows)
-                w = weight * inside * charbonnier_weight(s2, data_epsilon, exponent)
-                for a, b, c in rows:
-                    wa, wb = w * a, w * b
-                    A11 += wa * a
-                    A12 += wa * b
-                    A22 += wb * b
-                    B1 += wa * c
-                    B2 += wb * c
+            _data_system(terms, U, V, inside, data_epsilon, exponent, system)
             wx, wy = _edge_weights(U, V, epsilon, exponent)
             wx, wy = lam * wx, lam * wy
-            neighbours = [(0, 1, wx), (0, -1, _shift(wx, 1)), (1, 0, wy), (-1, 0, _shift(wy, 0))]
-            U, V, _ = _sor(A11, A12, A22, B1, B2, neighbours, U, V, omega, num_iter, tol, clamp=False)
-        U, V = _median(U, median_size), _median(V, median_size)
+            U, V, _ = sor.solve(*system, [wx, _shift(wx, 1), wy, _shift(wy, 0)], U, V, omega, num_iter, tol)
+        U, V = _median(U, V, median_size)
     return U, V
+
+
+#: The neighbours of the robust smoothness term, in the order of its coefficients.
+_FOUR_NEIGHBOURS = ((0, 1), (0, -1), (1, 0), (-1, 0))
+
+
+def _data_system(terms, U, V, inside, epsilon, exponent, system):
+    """The weighted least squares of the data terms, their weights frozen at (U, V): A11, A12, A22, B1, B2
+    into ``system``.
+
+    Each term's rows ``(a, b, c)`` share the weight ``psi'`` of the sum of their squared residuals
+    ``a U + b V + c``, and add ``w a a, w a b, w b b, w a c, w b c`` to the system. cv2's accumulate
+    functions fuse each product with its sum.
+    """
+    system.fill(0)
+    A11, A12, A22, B1, B2 = system
+    residual, s2, weighted = (np.empty_like(U) for _ in range(3))
+    for weight, rows in terms:
+        s2.fill(0)
+        for a, b, c in rows:
+            np.copyto(residual, c)
+            cv2.accumulateProduct(a, U, residual)
+            cv2.accumulateProduct(b, V, residual)
+            cv2.accumulateSquare(residual, s2)
+        w = charbonnier_weight(s2, epsilon, exponent)
+        w *= inside
+        w *= weight
+        for a, b, c in rows:
+            np.multiply(w, a, out=weighted)
+            for other, total in ((a, A11), (b, A12), (c, B1)):
+                cv2.accumulateProduct(weighted, other, total)
+            np.multiply(w, b, out=weighted)
+            for other, total in ((b, A22), (c, B2)):
+                cv2.accumulateProduct(weighted, other, total)

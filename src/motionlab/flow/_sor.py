@@ -1,0 +1,200 @@
+r"""Multicolour successive over-relaxation for the per-pixel 2x2 systems of Horn-Schunck's energies.
+
+Horn-Schunck's energy, quadratic or reweighted (the lagged diffusivity of the robust variant), has
+at each pixel ``p`` the normal equations
+
+.. math::
+
+    (A_p + d_p I)\, w_p = \sum_q c_{pq} w_q - b_p, \qquad d_p = \sum_q c_{pq},
+
+with :math:`w_p = (u_p, v_p)`, :math:`A_p` a symmetric 2x2 matrix from the data term, and
+:math:`c_{pq}` the smoothness coefficient of the neighbour ``q``. Successive over-relaxation
+(Young 1954) solves each pixel's 2x2 system exactly from its neighbours' latest values and moves
+``omega`` times that far. The pixels are split into four colour classes by the parity of their
+row and column: no two pixels of a class are 8-neighbours, so a whole class is updated at once,
+in NumPy, and the classes follow each other in Gauss-Seidel order.
+
+Each class is stored as its own array, with a frame of zeros, so that the neighbour of class
+``(a, b)`` in direction ``(dy, dx)`` is a shifted view of class ``((a + dy) % 2, (b + dx) % 2)``,
+by ``((a + dy) // 2, (b + dx) // 2)``. :class:`MulticolourSOR` keeps these arrays for one grid, so
+that the solves of one pyramid level (one per warp or weight update) reuse them.
+
+References
+----------
+.. [1] D. M. Young, "Iterative Methods for Solving Partial Difference Equations of Elliptic
+   Type", Trans. AMS 76, 92-111, 1954.
+"""
+
+from __future__ import annotations
+
+from typing import Callable, Sequence
+
+import cv2
+import numpy as np
+
+#: The four colour classes, as (row parity, column parity), in the order they are updated.
+COLOURS = ((0, 0), (1, 1), (0, 1), (1, 0))
+
+
+class MulticolourSOR:
+    r"""The solver of the systems above on one grid: its packed arrays, reused from one solve to the next.
+
+    Parameters
+    ----------
+    shape : (H, W)
+        The image grid.
+    dtype : np.float32 or np.float64
+        The precision of the iteration.
+    directions : sequence of (dy, dx)
+        The neighbours ``q = p + (dy, dx)`` that the coefficients of :meth:`solve` belong to,
+        ``|dy|, |dx| <= 1``.
+    clamp : bool
+        True: a neighbour outside the image is the nearest border pixel (a replicated border,
+        Horn & Schunck's average); False: the coefficients already vanish beyond the border.
+    """
+
+    def __init__(self, shape, dtype, directions: Sequence[tuple[int, int]], clamp: bool = True):
+        self.shape, self.dtype = tuple(shape), np.dtype(dtype)
+        self.directions, self.clamp = tuple(directions), clamp
+        self.rows, self.cols = (self.shape[0] + 1) // 2, (self.shape[1] + 1) // 2
+        packed = (2, 2, self.rows, self.cols)
+        # the extra pixels of an odd side are inert: zero coefficients and zero flow, never written
+        self.frame = np.zeros((2, 2, 2, self.rows + 2, self.cols + 2), self.dtype)   # (u or v, class, framed)
+        self.weights = {}                       # direction -> packed coefficients, after the border rule
+        self.diagonal = np.zeros(packed, self.dtype)
+        self.m11, self.m12, self.m22, self.det, self.inverse, self.off_diagonal = (
+            np.zeros(packed, self.dtype) for _ in range(6))
+        self.on_diagonal, self.rhs = np.zeros((2, *packed), self.dtype), np.zeros((2, *packed), self.dtype)
+        self.totals = np.empty((2, self.rows, self.cols), self.dtype)
+        self._constants = None
+
+    def solve(self, A11, A12, A22, B1, B2, coefficients, U, V, omega: float, num_iter: int, tol: float = 0.0,
+              callback: Callable | None = None):
+        """``num_iter`` sweeps from ``(U, V)`` (fewer once no component moves by more than ``tol``).
+
+        ``coefficients`` follow ``directions``, each a scalar or an (H, W) array. Returns
+        ``(U, V, sweeps run)``; ``callback(k, U, V)`` (float64) after each sweep.
+        """
+        self._set_coefficients(coefficients)
+        self._set_system(A11, A12, A22, B1, B2, omega)
+        for k in (0, 1):
+            _pack_into(self.frame[k, :, :, 1:-1, 1:-1], (U, V)[k])
+        for k in range(num_iter):
+            change = self._sweep(1.0 - omega, tol)
+            if callback is not None:
+                callback(k + 1, *(x.astype(np.float64) for x in self.flow()))
+            if tol and change < tol:
+                return (*self.flow(), k + 1)
+        return (*self.flow(), num_iter)
+
+    def flow(self):
+        """The current (U, V), unpacked."""
+        return tuple(_unpack(self.frame[k, :, :, 1:-1, 1:-1], self.shape) for k in (0, 1))
+
+    def _set_coefficients(self, coefficients):
+        if len(coefficients) != len(self.directions):
+            raise ValueError(f"expected {len(self.directions)} coefficients, one per direction; got {len(coefficients)}")
+        constant = all(np.isscalar(c) for c in coefficients)
+        if constant and tuple(map(float, coefficients)) == self._constants:
+            return                                   # Horn-Schunck's constant weights: packed once per grid
+        self._constants = tuple(map(float, coefficients)) if constant else None
+        weights = _border_rule(zip(self.directions, coefficients), self.shape, self.dtype, self.clamp)
+        self.diagonal.fill(0)
+        for direction, weight in weights.items():
+            packed = self.weights.setdefault(direction, np.zeros_like(self.diagonal))
+            _pack_into(packed, weight)
+            self.diagonal += packed
+        self._classes = [self._class_views(a, b) for a, b in COLOURS]
+
+    def _class_views(self, a, b):
+        """For class (a, b): its neighbours' framed views with their coefficients."""
+        rows, cols = self.rows, self.cols
+        neighbours = []
+        for (dy, dx), weight in self.weights.items():
+            ry, rx = 1 + (a + dy) // 2, 1 + (b + dx) // 2
+            neighbours.append(((a + dy) % 2, (b + dx) % 2, slice(ry, ry + rows), slice(rx, rx + cols), weight[a, b]))
+        return (a, b), neighbours
+
+    def _set_system(self, A11, A12, A22, B1, B2, omega):
+        """omega M^-1 = omega / det [[m22, -m12], [-m12, m11]] per pixel, M = A + d I, and -b."""
+        m11, m12, m22, det, inverse = self.m11, self.m12, self.m22, self.det, self.inverse
+        _pack_into(m11, A11), _pack_into(m12, A12), _pack_into(m22, A22)
+        m11 += self.diagonal
+        m22 += self.diagonal
+        np.multiply(m11, m22, out=det)
+        det -= m12 * m12
+        inverse.fill(0)
+        np.divide(omega, det, out=inverse, where=det != 0)   # inert pixels stay put
+        np.multiply(m22, inverse, out=self.on_diagonal[0])
+        np.multiply(m11, inverse, out=self.on_diagonal[1])
+        np.multiply(m12, inverse, out=self.off_diagonal)
+        np.negative(self.off_diagonal, out=self.off_diagonal)   # shared by u and v
+        for k, B in enumerate((B1, B2)):
+            _pack_into(self.rhs[k], B)
+        np.negative(self.rhs, out=self.rhs)
+
+    def _sweep(self, keep, tol):
+        """One sweep over the four classes; the largest change if ``tol``.
+
+        cv2.accumulateProduct (dst += src1 * src2) is a fused multiply-add: one pass over memory where
+        NumPy needs two, and at full speed on the framed views' strides, where NumPy's loops slow down.
+        """
+        Q, totals, off_diagonal, change = self.frame, self.totals, self.off_diagonal, 0.0
+        for (a0, b0), neighbours in self._classes:
+            for k in (0, 1):                                 # sum_q c_pq w_q - b_p, for u and for v
+                np.copyto(totals[k], self.rhs[k, a0, b0])
+                for a, b, rs, cs, c in neighbours:
+                    cv2.accumulateProduct(Q[k, a, b, rs, cs], c, totals[k])
+            previous = Q[:, a0, b0, 1:-1, 1:-1].copy() if tol else None
+            for k in (0, 1):                                 # w <- (1 - omega) w + omega M^-1 (sum - b)
+                w = Q[k, a0, b0, 1:-1, 1:-1]
+                cv2.multiply(w, keep, dst=w)
+                cv2.accumulateProduct(self.on_diagonal[k, a0, b0], totals[k], w)
+                cv2.accumulateProduct(off_diagonal[a0, b0], totals[1 - k], w)
+            if tol:
+                change = max(change, float(np.abs(Q[:, a0, b0, 1:-1, 1:-1] - previous).max()))
+        return change
+
+
+def _pack_into(out, x):
+    """Write the colour classes of the (H, W) image ``x`` into ``out[a, b]`` (2, 2, rows, cols)."""
+    for a in (0, 1):
+        for b in (0, 1):
+            block = x[a::2, b::2]
+            out[a, b, :block.shape[0], :block.shape[1]] = block
+
+
+def _unpack(classes, shape):
+    """The (H, W) image whose colour classes are ``classes[a, b]``: the inverse of :func:`_pack_into`.
+
+    cv2.merge interleaves two classes into the columns of every other row at memory speed, where
+    NumPy's transposed copy gathers element by element, ten times slower.
+    """
+    rows, cols = classes.shape[-2:]
+    out = np.empty((2 * rows, 2 * cols), classes.dtype)
+    for a in (0, 1):
+        cv2.merge([classes[a, 0], classes[a, 1]], out[a::2].reshape(rows, cols, 2))
+    height, width = shape
+    return out if (height, width) == out.shape else out[:height, :width].copy()
+
+
+def _border_rule(coefficients, shape, dtype, clamp):
+    """{(dy, dx): (H, W) coefficient}; with ``clamp``, the replicated border made explicit.
+
+    A neighbour beyond the border is the nearest border pixel: its coefficient moves to the
+    direction that reaches that pixel, or disappears when that pixel is ``p`` itself (it then
+    cancels between the two sides of the equation).
+    """
+    if not clamp:
+        return {direction: np.broadcast_to(np.asarray(c, dtype), shape) for direction, c in coefficients}
+    height, width = shape
+    rows, cols = np.arange(height)[:, None], np.arange(width)[None, :]
+    weights = {}
+    for (dy, dx), c in coefficients:
+        full = np.broadcast_to(np.asarray(c, dtype), shape)
+        in_y = (rows + dy >= 0) & (rows + dy < height)
+        in_x = (cols + dx >= 0) & (cols + dx < width)
+        for (ey, ex), mask in (((dy, dx), in_y & in_x), ((dy, 0), in_y & ~in_x), ((0, dx), ~in_y & in_x)):
+            if (ey, ex) != (0, 0) and mask.any():
+                weights[ey, ex] = weights.get((ey, ex), 0) + np.where(mask, full, 0).astype(dtype)
+    return weights
