@@ -104,16 +104,22 @@ class MulticolourSOR:
             packed = self.weights.setdefault(direction, np.zeros_like(self.diagonal))
             _pack_into(packed, weight)
             self.diagonal += packed
-        self._classes = [self._class_views(a, b) for a, b in COLOURS]
+        self._plan = [self._class_plan(a, b) for a, b in COLOURS]
 
-    def _class_views(self, a, b):
-        """For class (a, b): its neighbours' framed views with their coefficients."""
-        rows, cols = self.rows, self.cols
-        neighbours = []
-        for (dy, dx), weight in self.weights.items():
-            ry, rx = 1 + (a + dy) // 2, 1 + (b + dx) // 2
-            neighbours.append(((a + dy) % 2, (b + dx) % 2, slice(ry, ry + rows), slice(rx, rx + cols), weight[a, b]))
-        return (a, b), neighbours
+    def _class_plan(self, a, b):
+        """The views that the update of class (a, b) reads and writes, made once: per component, the
+        neighbours of its sum with their coefficients; then its 2x2 solve."""
+        rows, cols, Q = self.rows, self.cols, self.frame
+        sums, solves = [], []
+        for k in (0, 1):
+            neighbours = []
+            for (dy, dx), weight in self.weights.items():
+                ry, rx = 1 + (a + dy) // 2, 1 + (b + dx) // 2
+                neighbours.append((Q[k, (a + dy) % 2, (b + dx) % 2, ry:ry + rows, rx:rx + cols], weight[a, b]))
+            sums.append((self.totals[k], self.rhs[k, a, b], neighbours))
+            solves.append((Q[k, a, b, 1:-1, 1:-1], self.on_diagonal[k, a, b], self.totals[k], self.off_diagonal[a, b],
+                           self.totals[1 - k]))
+        return sums, solves, Q[:, a, b, 1:-1, 1:-1]
 
     def _set_system(self, A11, A12, A22, B1, B2, omega):
         """omega M^-1 = omega / det [[m22, -m12], [-m12, m11]] per pixel, M = A + d I, and -b."""
@@ -139,20 +145,19 @@ class MulticolourSOR:
         cv2.accumulateProduct (dst += src1 * src2) is a fused multiply-add: one pass over memory where
         NumPy needs two, and at full speed on the framed views' strides, where NumPy's loops slow down.
         """
-        Q, totals, off_diagonal, change = self.frame, self.totals, self.off_diagonal, 0.0
-        for (a0, b0), neighbours in self._classes:
-            for k in (0, 1):                                 # sum_q c_pq w_q - b_p, for u and for v
-                np.copyto(totals[k], self.rhs[k, a0, b0])
-                for a, b, rs, cs, c in neighbours:
-                    cv2.accumulateProduct(Q[k, a, b, rs, cs], c, totals[k])
-            previous = Q[:, a0, b0, 1:-1, 1:-1].copy() if tol else None
-            for k in (0, 1):                                 # w <- (1 - omega) w + omega M^-1 (sum - b)
-                w = Q[k, a0, b0, 1:-1, 1:-1]
+        accumulate, change = cv2.accumulateProduct, 0.0
+        for sums, solves, block in self._plan:
+            for total, rhs, neighbours in sums:             # sum_q c_pq w_q - b_p, for u and for v
+                np.copyto(total, rhs)
+                for neighbour, weight in neighbours:
+                    accumulate(neighbour, weight, total)
+            previous = block.copy() if tol else None
+            for w, diagonal, total, off_diagonal, other in solves:   # w <- (1 - omega) w + omega M^-1 (sum - b)
                 cv2.multiply(w, keep, dst=w)
-                cv2.accumulateProduct(self.on_diagonal[k, a0, b0], totals[k], w)
-                cv2.accumulateProduct(off_diagonal[a0, b0], totals[1 - k], w)
+                accumulate(diagonal, total, w)
+                accumulate(off_diagonal, other, w)
             if tol:
-                change = max(change, float(np.abs(Q[:, a0, b0, 1:-1, 1:-1] - previous).max()))
+                change = max(change, float(np.abs(block - previous).max()))
         return change
 
 
