@@ -239,12 +239,14 @@ def _warp(image, U, V, order, fill):
     return out
 
 
-def remap_cubic(image: np.ndarray, U: np.ndarray, V: np.ndarray) -> np.ndarray:
+def remap_cubic(image: np.ndarray, U: np.ndarray, V: np.ndarray, out=None, coordinates=None) -> np.ndarray:
     r"""Backward warping by ``cv2.remap``: bicubic convolution (Keys, ``a = -0.75``), border repeated.
 
     The fast warp of the robust Horn-Schunck (about ten times faster than the cubic B-spline of
     :func:`warp` at 640x480); no checks, float32 in and out (float64 is computed in float32).
-    Positions are clamped as with ``fill=None`` in :func:`warp`.
+    Positions are clamped as with ``fill=None`` in :func:`warp`. ``out`` (the result) and
+    ``coordinates`` (two float32 arrays of the flow's shape) are optional buffers, for callers
+    that warp again and again on one grid.
 
     References
     ----------
@@ -252,11 +254,13 @@ def remap_cubic(image: np.ndarray, U: np.ndarray, V: np.ndarray) -> np.ndarray:
        Acoustics, Speech, and Signal Processing 29(6), 1153-1160, 1981.
     """
     height, width = image.shape
-    xs = np.arange(width, dtype=np.float32)[None, :] + U.astype(np.float32)
-    ys = np.arange(height, dtype=np.float32)[:, None] + V.astype(np.float32)
+    xs, ys = coordinates if coordinates is not None else (np.empty(U.shape, np.float32) for _ in range(2))
+    np.add(np.arange(width, dtype=np.float32)[None, :], U, out=xs)
+    np.add(np.arange(height, dtype=np.float32)[:, None], V, out=ys)
     np.clip(xs, 0, width - 1, out=xs)
     np.clip(ys, 0, height - 1, out=ys)
-    return cv2.remap(image.astype(np.float32, copy=False), xs, ys, cv2.INTER_CUBIC, borderMode=cv2.BORDER_REPLICATE)
+    return cv2.remap(image.astype(np.float32, copy=False), xs, ys, cv2.INTER_CUBIC, dst=out,
+                     borderMode=cv2.BORDER_REPLICATE)
 
 
 def resample_flow(U, V, shape, factor: float | None = None):
@@ -328,7 +332,7 @@ FIVE_POINT_KERNEL = np.array([[1.0, -8.0, 0.0, 8.0, -1.0]]) / 12.0
 FIVE_POINT_BORDERS = ("central", "replicate")
 
 
-def five_point_derivative(image: np.ndarray, axis: int, border: str = "central") -> np.ndarray:
+def five_point_derivative(image: np.ndarray, axis: int, border: str = "central", out=None) -> np.ndarray:
     r"""Barron et al.'s derivative :math:`(I(x-2) - 8 I(x-1) + 8 I(x+1) - I(x+2)) / 12` along ``axis``.
 
     Its gain stays near 1 up to higher spatial frequencies than the central difference's.
@@ -343,6 +347,8 @@ def five_point_derivative(image: np.ndarray, axis: int, border: str = "central")
         Within two pixels of the border: ``"central"`` uses :func:`central_difference` there
         (Lucas-Kanade's rule: its two derivatives then agree on the border), ``"replicate"``
         extends the image by repeating its border pixels (Horn-Schunck's).
+    out : ndarray, optional
+        An array of the image's shape and dtype for the result.
 
     References
     ----------
@@ -352,7 +358,7 @@ def five_point_derivative(image: np.ndarray, axis: int, border: str = "central")
     if border not in FIVE_POINT_BORDERS:
         raise ValueError(f"border must be one of {', '.join(map(repr, FIVE_POINT_BORDERS))}; got {border!r}")
     kernel = FIVE_POINT_KERNEL if axis == 1 else FIVE_POINT_KERNEL.T
-    grad = cv2.filter2D(image, -1, kernel, borderType=cv2.BORDER_REPLICATE)  # correlation: no flip
+    grad = cv2.filter2D(image, -1, kernel, dst=out, borderType=cv2.BORDER_REPLICATE)  # correlation: no flip
     if border == "central":
         central = central_difference(image, axis)
         band = np.moveaxis(grad, axis, 0)

@@ -51,29 +51,40 @@ class MulticolourSOR:
     clamp : bool
         True: a neighbour outside the image is the nearest border pixel (a replicated border,
         Horn & Schunck's average); False: the coefficients already vanish beyond the border.
+    arena : Arena, optional
+        Where the buffers come from (see :mod:`motionlab.flow._arena`); fresh arrays by default.
     """
 
-    def __init__(self, shape, dtype, directions: Sequence[tuple[int, int]], clamp: bool = True):
+    def __init__(self, shape, dtype, directions: Sequence[tuple[int, int]], clamp: bool = True, arena=None):
         self.shape, self.dtype = tuple(shape), np.dtype(dtype)
-        self.directions, self.clamp = tuple(directions), clamp
+        self.directions, self.clamp, self._arena = tuple(directions), clamp, arena
         self.rows, self.cols = (self.shape[0] + 1) // 2, (self.shape[1] + 1) // 2
         packed = (2, 2, self.rows, self.cols)
         # the extra pixels of an odd side are inert: zero coefficients and zero flow, never written
-        self.frame = np.zeros((2, 2, 2, self.rows + 2, self.cols + 2), self.dtype)   # (u or v, class, framed)
+        self.frame = self._zeros("frame", (2, 2, 2, self.rows + 2, self.cols + 2))   # (u or v, class, framed)
         self.weights = {}                       # direction -> packed coefficients, after the border rule
-        self.diagonal = np.zeros(packed, self.dtype)
+        self.diagonal = self._zeros("diagonal", packed)
         self.m11, self.m12, self.m22, self.det, self.inverse, self.off_diagonal = (
-            np.zeros(packed, self.dtype) for _ in range(6))
-        self.on_diagonal, self.rhs = np.zeros((2, *packed), self.dtype), np.zeros((2, *packed), self.dtype)
-        self.totals = np.empty((2, self.rows, self.cols), self.dtype)
+            self._zeros(name, packed) for name in ("m11", "m12", "m22", "det", "inverse", "off-diagonal"))
+        self.on_diagonal, self.rhs = self._zeros("on-diagonal", (2, *packed)), self._zeros("rhs", (2, *packed))
+        self.totals = self._zeros("totals", (2, self.rows, self.cols))
         self._constants = None
 
+    def _zeros(self, name, shape):
+        """A zeroed buffer, from ``arena`` (an :class:`~motionlab.flow._arena.Arena`) if one was given."""
+        if self._arena is None:
+            return np.zeros(shape, self.dtype)
+        array = self._arena("sor", name, shape=shape, dtype=self.dtype)
+        array.fill(0)
+        return array
+
     def solve(self, A11, A12, A22, B1, B2, coefficients, U, V, omega: float, num_iter: int, tol: float = 0.0,
-              callback: Callable | None = None):
+              callback: Callable | None = None, out=None):
         """``num_iter`` sweeps from ``(U, V)`` (fewer once no component moves by more than ``tol``).
 
         ``coefficients`` follow ``directions``, each a scalar or an (H, W) array. Returns
-        ``(U, V, sweeps run)``; ``callback(k, U, V)`` (float64) after each sweep.
+        ``(U, V, sweeps run)``, ``U`` and ``V`` in the pair ``out`` if given; ``callback(k, U, V)``
+        (float64) after each sweep.
         """
         self._set_coefficients(coefficients)
         self._set_system(A11, A12, A22, B1, B2, omega)
@@ -84,12 +95,13 @@ class MulticolourSOR:
             if callback is not None:
                 callback(k + 1, *(x.astype(np.float64) for x in self.flow()))
             if tol and change < tol:
-                return (*self.flow(), k + 1)
-        return (*self.flow(), num_iter)
+                return (*self.flow(out), k + 1)
+        return (*self.flow(out), num_iter)
 
-    def flow(self):
-        """The current (U, V), unpacked."""
-        return tuple(_unpack(self.frame[k, :, :, 1:-1, 1:-1], self.shape) for k in (0, 1))
+    def flow(self, out=None):
+        """The current (U, V), unpacked (into the pair ``out`` if given)."""
+        out = out or (None, None)
+        return tuple(_unpack(self.frame[k, :, :, 1:-1, 1:-1], self.shape, out[k]) for k in (0, 1))
 
     def _set_coefficients(self, coefficients):
         if len(coefficients) != len(self.directions):
@@ -101,7 +113,9 @@ class MulticolourSOR:
         weights = _border_rule(zip(self.directions, coefficients), self.shape, self.dtype, self.clamp)
         self.diagonal.fill(0)
         for direction, weight in weights.items():
-            packed = self.weights.setdefault(direction, np.zeros_like(self.diagonal))
+            if direction not in self.weights:
+                self.weights[direction] = self._zeros(("weight", direction), self.diagonal.shape)
+            packed = self.weights[direction]
             _pack_into(packed, weight)
             self.diagonal += packed
         self._plan = [self._class_plan(a, b) for a, b in COLOURS]
@@ -169,18 +183,25 @@ def _pack_into(out, x):
             out[a, b, :block.shape[0], :block.shape[1]] = block
 
 
-def _unpack(classes, shape):
-    """The (H, W) image whose colour classes are ``classes[a, b]``: the inverse of :func:`_pack_into`.
+def _unpack(classes, shape, out=None):
+    """The (H, W) image whose colour classes are ``classes[a, b]`` (into ``out`` if given): the inverse of
+    :func:`_pack_into`.
 
     cv2.merge interleaves two classes into the columns of every other row at memory speed, where
     NumPy's transposed copy gathers element by element, ten times slower.
     """
     rows, cols = classes.shape[-2:]
-    out = np.empty((2 * rows, 2 * cols), classes.dtype)
+    even = tuple(shape) == (2 * rows, 2 * cols)
+    full = out if even and out is not None else np.empty((2 * rows, 2 * cols), classes.dtype)
     for a in (0, 1):
-        cv2.merge([classes[a, 0], classes[a, 1]], out[a::2].reshape(rows, cols, 2))
+        cv2.merge([classes[a, 0], classes[a, 1]], full[a::2].reshape(rows, cols, 2))
+    if even:
+        return full
     height, width = shape
-    return out if (height, width) == out.shape else out[:height, :width].copy()
+    if out is None:
+        return full[:height, :width].copy()
+    np.copyto(out, full[:height, :width])
+    return out
 
 
 def _border_rule(coefficients, shape, dtype, clamp):

@@ -54,6 +54,7 @@ import numpy as np
 
 from .._validate import as_float_image, check_number, check_positive_int, same_shape
 from ._coarse_to_fine import _warp, coarse_to_fine, five_point_derivative, remap_cubic
+from ._arena import Arena
 from ._sor import MulticolourSOR
 
 __all__ = [
@@ -493,16 +494,19 @@ def _gradient(image):
     return five_point_derivative(image, axis=1, border="replicate"), five_point_derivative(image, axis=0, border="replicate")
 
 
-def _median(U, V, size):
-    """Both components through a ``size`` median filter.
+def _median(U, V, size, scratch=None):
+    """Both components through a ``size`` median filter (into ``scratch``'s arrays if given).
 
     One cv2.medianBlur of the two-channel image (it filters the channels apart) takes little more
     than half the time of two.
     """
     if size == 1:
         return U, V
-    both = cv2.medianBlur(cv2.merge([U.astype(np.float32, copy=False), V.astype(np.float32, copy=False)]), size)
-    return tuple(x.astype(U.dtype, copy=False) for x in cv2.split(both))
+    pair = [U.astype(np.float32, copy=False), V.astype(np.float32, copy=False)]
+    if scratch is None:
+        return tuple(x.astype(U.dtype, copy=False) for x in cv2.split(cv2.medianBlur(cv2.merge(pair), size)))
+    both = cv2.medianBlur(cv2.merge(pair, scratch("pair", channels=2)), size, scratch("median", channels=2))
+    return tuple(cv2.extractChannel(both, k, scratch("flow", k)) for k in (0, 1))
 
 
 def _warped_horn_schunck(J1, J2, U, V, *, alpha, num_iter, warps, median_size, tol, solver="jacobi",
@@ -516,12 +520,18 @@ def _warped_horn_schunck(J1, J2, U, V, *, alpha, num_iter, warps, median_size, t
     return U, V
 
 
-def _inside(shape, U, V):
-    """Pixels whose warped position stays inside the image."""
-    height, width = shape
-    xs = np.arange(width, dtype=U.dtype)[None, :] + U
-    ys = np.arange(height, dtype=V.dtype)[:, None] + V
-    return (xs >= 0) & (xs <= width - 1) & (ys >= 0) & (ys <= height - 1)
+def _inside(shape, U, V, scratch=None):
+    """Pixels whose warped position stays inside the image: 1 there, 0 elsewhere (``U``'s dtype)."""
+    scratch = scratch or _Scratch(shape)
+    inside, below = scratch("inside", dtype=bool), scratch("inside, below", dtype=bool)
+    inside.fill(True)
+    for F, grid in ((U, np.arange(shape[1])[None, :]), (V, np.arange(shape[0])[:, None])):
+        position = np.add(grid, F, out=scratch("position", dtype=F.dtype))
+        inside &= np.greater_equal(position, 0, out=below)
+        inside &= np.less_equal(position, grid.size - 1, out=below)
+    mask = scratch("inside mask", dtype=U.dtype)
+    np.copyto(mask, inside)
+    return mask
 
 
 def _warp_step(J1, J2, gradient1, U, V, alpha, num_iter, tol, solver="jacobi", omega=1.0, fast_warp=False, sor=None):
@@ -590,19 +600,22 @@ def charbonnier(s2, epsilon: float = 0.01, exponent: float = 0.5):
     return (np.asarray(s2) + epsilon ** 2) ** exponent
 
 
-def charbonnier_weight(s2, epsilon: float = 0.01, exponent: float = 0.5):
+def charbonnier_weight(s2, epsilon: float = 0.01, exponent: float = 0.5, *, out=None):
     r"""The weight :math:`\psi'(s^2) = a (s^2 + \epsilon^2)^{a - 1}` of iteratively reweighted least squares.
 
     Lagged diffusivity (Brox et al. 2004) minimises :math:`\sum \psi(s^2)` by freezing
     :math:`\psi'` at the current estimate and solving the weighted quadratic problem
     :math:`\sum \psi'(s_0^2)\, s^2`, whose gradient agrees with the robust one there. For the
     Charbonnier penalty the weight is :math:`1 / (2\sqrt{s^2 + \epsilon^2})`: a residual ten
-    times larger gets a tenth of the weight. Parameters as for :func:`charbonnier`.
+    times larger gets a tenth of the weight. Parameters as for :func:`charbonnier`; ``out``, an
+    optional float array of the shape of ``s2`` for the result (it may be ``s2`` itself).
     """
-    shifted = np.asarray(s2) + epsilon ** 2
+    shifted = np.add(s2, epsilon ** 2, out=out)
     if exponent == 0.5:                      # Charbonnier's: a square root is several times cheaper than a power
-        return 0.5 / np.sqrt(shifted)
-    return exponent * shifted ** (exponent - 1.0)
+        return np.divide(0.5, np.sqrt(shifted, out=shifted), out=shifted)
+    np.power(shifted, exponent - 1.0, out=shifted)
+    shifted *= exponent
+    return shifted
 
 
 def robust_horn_schunck(I1, I2, smoothness: float | None = None, *, epsilon: float | None = None,
@@ -756,7 +769,7 @@ def robust_horn_schunck(I1, I2, smoothness: float | None = None, *, epsilon: flo
     J1, J2 = _normalize(I1, I2, p["normalize"])
     level = partial(_robust_level, texture=texture, sigma=sigma, structure_weight=structure_weight, lam=lam,
                     epsilon=epsilon, data_epsilon=data_epsilon, exponent=exponent, gamma=gamma, warps=warps,
-                    reweights=reweights, num_iter=num_iter, omega=omega, median_size=median_size, tol=tol)
+                    reweights=reweights, num_iter=num_iter, omega=omega, median_size=median_size, tol=tol, arena=Arena())
     U, V = coarse_to_fine(J1, J2, level, levels - 1, scale, U.astype(np.float32), V.astype(np.float32),
                           finest=partial(level, warps=finest_warps))
     return U.astype(np.float64), V.astype(np.float64)
@@ -791,72 +804,101 @@ def _texture(J1, J2, texture, sigma):
     return J1 - texture * _local_mean(J1, sigma), J2 - texture * _local_mean(J2, sigma)
 
 
-def _edge_weights(U, V, epsilon, exponent):
-    """IRLS weights of the smoothness term on the horizontal and vertical neighbour pairs (0 beyond the border)."""
-    wx = np.zeros_like(U)
-    wy = np.zeros_like(U)
-    wx[:, :-1] = charbonnier_weight(np.diff(U, axis=1) ** 2 + np.diff(V, axis=1) ** 2, epsilon, exponent)
-    wy[:-1, :] = charbonnier_weight(np.diff(U, axis=0) ** 2 + np.diff(V, axis=0) ** 2, epsilon, exponent)
-    return wx, wy
+def _edge_weights(U, V, epsilon, exponent, lam, scratch):
+    """``lam`` times the IRLS weights of the smoothness term, per direction of :data:`_FOUR_NEIGHBOURS`: of the
+    pair ahead of each pixel and of the pair behind it, along x and along y (0 beyond the border)."""
+    coefficients = []
+    for axis, first, second, last, front in ((1, np.s_[:, :-1], np.s_[:, 1:], np.s_[:, -1], np.s_[:, 0]),
+                                             (0, np.s_[:-1, :], np.s_[1:, :], np.s_[-1, :], np.s_[0, :])):
+        ahead, behind = scratch("ahead", axis), scratch("behind", axis)
+        s2 = np.subtract(U[second], U[first], out=ahead[first])      # |w_q - w_p|^2 of each pair p, q
+        np.multiply(s2, s2, out=s2)
+        cv2.accumulateSquare(np.subtract(V[second], V[first], out=behind[second]), s2)
+        charbonnier_weight(s2, epsilon, exponent, out=s2)
+        s2 *= lam
+        behind[second] = s2
+        ahead[last], behind[front] = 0, 0
+        coefficients += [ahead, behind]
+    return coefficients
 
 
-def _shift(w, axis):
-    """``w`` moved one pixel forward along ``axis`` (zero in front): the weight of the pair behind each pixel."""
-    out = np.zeros_like(w)
-    if axis == 1:
-        out[:, 1:] = w[:, :-1]
-    else:
-        out[1:, :] = w[:-1, :]
-    return out
+def _hessian(g, out=None):
+    """Ixx, Ixy, Iyy from the gradient (Ix, Iy) (into the three arrays ``out`` if given)."""
+    out = out or (None, None, None)
+    return (five_point_derivative(g[0], axis=1, border="replicate", out=out[0]),
+            five_point_derivative(g[0], axis=0, border="replicate", out=out[1]),
+            five_point_derivative(g[1], axis=0, border="replicate", out=out[2]))
 
 
-def _hessian(g):
-    """Ixx, Ixy, Iyy from the gradient (Ix, Iy)."""
-    return (*_gradient(g[0]), five_point_derivative(g[1], axis=0, border="replicate"))
-
-
-def _linearised(J1, J2, U, V, g1, h1):
+def _linearised(J1, J2, U, V, g1, h1, scratch, channel=0):
     """The rows ``(a, b, c)`` of the linearised residuals ``a u + b v + c`` of one pair of frames around (U, V).
 
     Brightness constancy, one row; with the second derivatives ``h1`` of ``J1`` (not None), gradient
-    constancy, two more (returned apart).
+    constancy, two more (returned apart). The arrays are ``scratch``'s, named by ``channel``.
     """
-    J2w = remap_cubic(J2, U, V)
-    g2 = _gradient(J2w)
-    Ix, Iy = 0.5 * (g1[0] + g2[0]), 0.5 * (g1[1] + g2[1])   # derivatives of the first and the warped frame
-    brightness = [(Ix, Iy, J2w - J1 - Ix * U - Iy * V)]
+    J2w = remap_cubic(J2, U, V, out=scratch("warped", channel), coordinates=(scratch("x"), scratch("y")))
+    g2 = [five_point_derivative(J2w, axis, "replicate", out=scratch("gradient", axis, channel)) for axis in (1, 0)]
+    # derivatives of the first and the warped frame
+    Ix, Iy = (cv2.addWeighted(a, 0.5, b, 0.5, 0, dst=scratch("mean gradient", k, channel))
+              for k, (a, b) in enumerate(zip(g1, g2)))
+    brightness = [(Ix, Iy, _constant(J2w, J1, Ix, Iy, U, V, scratch("c", 0, channel)))]
     if h1 is None:
         return brightness, []
-    h2 = _hessian(g2)
-    Ixx, Ixy, Iyy = (0.5 * (a + b) for a, b in zip(h1, h2))
-    return brightness, [(Ixx, Ixy, g2[0] - g1[0] - Ixx * U - Ixy * V), (Ixy, Iyy, g2[1] - g1[1] - Ixy * U - Iyy * V)]
+    h2 = _hessian(g2, out=tuple(scratch("hessian", k, channel) for k in range(3)))
+    Ixx, Ixy, Iyy = (cv2.addWeighted(a, 0.5, b, 0.5, 0, dst=scratch("mean hessian", k, channel))
+                     for k, (a, b) in enumerate(zip(h1, h2)))
+    return brightness, [(Ixx, Ixy, _constant(g2[0], g1[0], Ixx, Ixy, U, V, scratch("c", 1, channel))),
+                        (Ixy, Iyy, _constant(g2[1], g1[1], Ixy, Iyy, U, V, scratch("c", 2, channel)))]
+
+
+def _constant(warped, first, a, b, U, V, out):
+    """``warped - first - a U - b V``: the constant of the residual linearised around (U, V), into ``out``."""
+    np.subtract(first, warped, out=out)
+    cv2.accumulateProduct(a, U, out)
+    cv2.accumulateProduct(b, V, out)
+    return np.negative(out, out=out)
+
+
+class _Scratch:
+    """The named arrays of one pyramid level's grid, from an :class:`~motionlab.flow._arena.Arena` (its
+    own by default), reused by every warp of the level."""
+
+    def __init__(self, shape, arena: Arena | None = None):
+        self.shape, self.arena = tuple(shape), arena or Arena()
+
+    def __call__(self, *name, dtype=np.float32, channels: int = 1):
+        """The array called ``name``, of the grid's shape (times ``channels``) and ``dtype``."""
+        return self.arena(*name, shape=self.shape + ((channels,) if channels > 1 else ()), dtype=dtype)
 
 
 def _robust_level(J1, J2, U, V, *, texture, sigma, structure_weight, lam, epsilon, data_epsilon, exponent, gamma,
-                  warps, reweights, num_iter, omega, median_size, tol):
+                  warps, reweights, num_iter, omega, median_size, tol, arena):
     """One pyramid level of :func:`robust_horn_schunck`: the texture, then warps, weight updates, SOR sweeps,
-    a median."""
+    a median. Its arrays come from ``arena``, reset first: the level before is done with it."""
+    arena.reset()
+    scratch = _Scratch(J1.shape, arena)
     T1, T2 = _texture(J1, J2, texture, sigma)
     channels = [(T1, T2, 1.0)] + ([(J1, J2, structure_weight)] if texture and structure_weight else [])
-    gradients = [_gradient(K1) for K1, _, _ in channels]
-    hessian = _hessian(gradients[0]) if gamma else None      # gradient constancy on the first channel
+    gradients = [[five_point_derivative(K1, axis, "replicate", out=scratch("first gradient", axis, k)) for axis in (1, 0)]
+                 for k, (K1, _, _) in enumerate(channels)]
+    hessian = _hessian(gradients[0], out=tuple(scratch("first hessian", k) for k in range(3))) if gamma else None
     U, V = U.astype(np.float32), V.astype(np.float32)
-    sor = MulticolourSOR(U.shape, np.float32, _FOUR_NEIGHBOURS, clamp=False)
-    system = np.zeros((5, *U.shape), np.float32)          # A11, A12, A22, B1, B2, reused by every update
+    sor = MulticolourSOR(U.shape, np.float32, _FOUR_NEIGHBOURS, clamp=False, arena=arena)
+    system = arena("system", shape=(5, *J1.shape))           # A11, A12, A22, B1, B2, reused by every update
     for _ in range(warps):
-        inside = _inside(J1.shape, U, V).astype(np.float32)
+        inside = _inside(J1.shape, U, V, scratch)
         terms = []                                    # (weight, rows) penalised as psi(sum of the rows' squares)
         for k, ((K1, K2, weight), g1) in enumerate(zip(channels, gradients)):
-            brightness, gradient = _linearised(K1, K2, U, V, g1, hessian if k == 0 else None)
+            brightness, gradient = _linearised(K1, K2, U, V, g1, hessian if k == 0 else None, scratch, k)
             terms.append((weight, brightness))
             if gradient:
                 terms.append((gamma, gradient))
         for _ in range(reweights):
-            _data_system(terms, U, V, inside, data_epsilon, exponent, system)
-            wx, wy = _edge_weights(U, V, epsilon, exponent)
-            wx, wy = lam * wx, lam * wy
-            U, V, _ = sor.solve(*system, [wx, _shift(wx, 1), wy, _shift(wy, 0)], U, V, omega, num_iter, tol)
-        U, V = _median(U, V, median_size)
+            _data_system(terms, U, V, inside, data_epsilon, exponent, system, scratch)
+            coefficients = _edge_weights(U, V, epsilon, exponent, lam, scratch)
+            U, V, _ = sor.solve(*system, coefficients, U, V, omega, num_iter, tol,
+                                out=(scratch("solved", 0), scratch("solved", 1)))
+        U, V = _median(U, V, median_size, scratch)
     return U, V
 
 
@@ -864,7 +906,7 @@ def _robust_level(J1, J2, U, V, *, texture, sigma, structure_weight, lam, epsilo
 _FOUR_NEIGHBOURS = ((0, 1), (0, -1), (1, 0), (-1, 0))
 
 
-def _data_system(terms, U, V, inside, epsilon, exponent, system):
+def _data_system(terms, U, V, inside, epsilon, exponent, system, scratch):
     """The weighted least squares of the data terms, their weights frozen at (U, V): A11, A12, A22, B1, B2
     into ``system``.
 
@@ -874,7 +916,7 @@ def _data_system(terms, U, V, inside, epsilon, exponent, system):
     """
     system.fill(0)
     A11, A12, A22, B1, B2 = system
-    residual, s2, weighted = (np.empty_like(U) for _ in range(3))
+    residual, s2, weighted = scratch("residual"), scratch("squares"), scratch("weighted")
     for weight, rows in terms:
         s2.fill(0)
         for a, b, c in rows:
@@ -882,7 +924,7 @@ def _data_system(terms, U, V, inside, epsilon, exponent, system):
             cv2.accumulateProduct(a, U, residual)
             cv2.accumulateProduct(b, V, residual)
             cv2.accumulateSquare(residual, s2)
-        w = charbonnier_weight(s2, epsilon, exponent)
+        w = charbonnier_weight(s2, epsilon, exponent, out=s2)
         w *= inside
         w *= weight
         for a, b, c in rows:
