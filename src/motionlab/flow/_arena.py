@@ -9,6 +9,8 @@ pyramid level that :meth:`Arena.reset` s the arena reuses the memory of the leve
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 __all__ = ["Arena"]
@@ -30,11 +32,11 @@ class Arena:
 
         Its values are whatever the memory held (as ``np.empty``).
         """
-        shape, dtype = tuple(int(n) for n in shape), np.dtype(dtype)
         key = (name, shape, dtype)
-        if key not in self._arrays:
-            self._arrays[key] = self._carve(shape, dtype)
-        return self._arrays[key]
+        array = self._arrays.get(key)
+        if array is None:
+            array = self._arrays[key] = self._carve(tuple(int(n) for n in shape), np.dtype(dtype))
+        return array
 
     def reset(self) -> None:
         """Forget every array handed out; their memory is handed out again. Earlier arrays must be dead."""
@@ -42,7 +44,7 @@ class Arena:
         self._block = self._offset = 0
 
     def _carve(self, shape, dtype) -> np.ndarray:
-        nbytes = int(np.prod(shape)) * dtype.itemsize
+        nbytes = math.prod(shape) * dtype.itemsize
         size = -(-nbytes // self.ALIGNMENT) * self.ALIGNMENT
         while True:
             if self._block == len(self._blocks):

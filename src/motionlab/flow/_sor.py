@@ -51,18 +51,25 @@ class MulticolourSOR:
     clamp : bool
         True: a neighbour outside the image is the nearest border pixel (a replicated border,
         Horn & Schunck's average); False: the coefficients already vanish beyond the border.
+    symmetric : bool
+        True: each coefficient :math:`c_{p, p + d}` is also the coefficient of ``p`` in the equation
+        of ``p + d`` (a smoothness term on pairs), so ``directions`` lists one direction of each pair
+        and the opposite ones are not stored; needs ``clamp=False``.
     arena : Arena, optional
         Where the buffers come from (see :mod:`motionlab.flow._arena`); fresh arrays by default.
     """
 
-    def __init__(self, shape, dtype, directions: Sequence[tuple[int, int]], clamp: bool = True, arena=None):
+    def __init__(self, shape, dtype, directions: Sequence[tuple[int, int]], clamp: bool = True,
+                 symmetric: bool = False, arena=None):
+        if symmetric and clamp:
+            raise ValueError("symmetric coefficients need clamp=False (the replicated border is not symmetric)")
         self.shape, self.dtype = tuple(shape), np.dtype(dtype)
-        self.directions, self.clamp, self._arena = tuple(directions), clamp, arena
+        self.directions, self.clamp, self.symmetric, self._arena = tuple(directions), clamp, symmetric, arena
         self.rows, self.cols = (self.shape[0] + 1) // 2, (self.shape[1] + 1) // 2
         packed = (2, 2, self.rows, self.cols)
         # the extra pixels of an odd side are inert: zero coefficients and zero flow, never written
         self.frame = self._zeros("frame", (2, 2, 2, self.rows + 2, self.cols + 2))   # (u or v, class, framed)
-        self.weights = {}                       # direction -> packed coefficients, after the border rule
+        self.weights = {}                       # direction -> framed packed coefficients, after the border rule
         self.diagonal = self._zeros("diagonal", packed)
         self.m11, self.m12, self.m22, self.det, self.inverse, self.off_diagonal = (
             self._zeros(name, packed) for name in ("m11", "m12", "m22", "det", "inverse", "off-diagonal"))
@@ -111,25 +118,33 @@ class MulticolourSOR:
             return                                   # Horn-Schunck's constant weights: packed once per grid
         self._constants = tuple(map(float, coefficients)) if constant else None
         weights = _border_rule(zip(self.directions, coefficients), self.shape, self.dtype, self.clamp)
-        self.diagonal.fill(0)
+        if weights.keys() != self.weights.keys():          # the first call, or another border rule
+            self.weights = {d: self._zeros(("weight", d), self.frame.shape[1:]) for d in weights}
+            self._plan = [self._class_plan(a, b) for a, b in COLOURS]
         for direction, weight in weights.items():
-            if direction not in self.weights:
-                self.weights[direction] = self._zeros(("weight", direction), self.diagonal.shape)
-            packed = self.weights[direction]
-            _pack_into(packed, weight)
-            self.diagonal += packed
-        self._plan = [self._class_plan(a, b) for a, b in COLOURS]
+            _pack_into(self.weights[direction][:, :, 1:-1, 1:-1], weight)
+        for (sums, _, _), (a, b) in zip(self._plan, COLOURS):       # d_p, the sum of p's coefficients
+            diagonal = self.diagonal[a, b]
+            diagonal.fill(0)
+            for _, coefficient in sums[0][2]:
+                diagonal += coefficient
+
+    def _neighbour(self, framed, a, b, dy, dx):
+        """The view of ``framed`` (a packed array with a frame) that holds, for each pixel of class (a, b),
+        the value of its neighbour in direction (dy, dx)."""
+        ry, rx = 1 + (a + dy) // 2, 1 + (b + dx) // 2
+        return framed[(a + dy) % 2, (b + dx) % 2, ry:ry + self.rows, rx:rx + self.cols]
 
     def _class_plan(self, a, b):
         """The views that the update of class (a, b) reads and writes, made once: per component, the
         neighbours of its sum with their coefficients; then its 2x2 solve."""
-        rows, cols, Q = self.rows, self.cols, self.frame
-        sums, solves = [], []
+        coefficients = [((dy, dx), weight[a, b, 1:-1, 1:-1]) for (dy, dx), weight in self.weights.items()]
+        if self.symmetric:                # c_{p, p - d} is c_{p - d, p}, stored at p - d
+            coefficients += [((-dy, -dx), self._neighbour(weight, a, b, -dy, -dx))
+                             for (dy, dx), weight in self.weights.items()]
+        sums, solves, Q = [], [], self.frame
         for k in (0, 1):
-            neighbours = []
-            for (dy, dx), weight in self.weights.items():
-                ry, rx = 1 + (a + dy) // 2, 1 + (b + dx) // 2
-                neighbours.append((Q[k, (a + dy) % 2, (b + dx) % 2, ry:ry + rows, rx:rx + cols], weight[a, b]))
+            neighbours = [(self._neighbour(Q[k], a, b, dy, dx), c) for (dy, dx), c in coefficients]
             sums.append((self.totals[k], self.rhs[k, a, b], neighbours))
             solves.append((Q[k, a, b, 1:-1, 1:-1], self.on_diagonal[k, a, b], self.totals[k], self.off_diagonal[a, b],
                            self.totals[1 - k]))

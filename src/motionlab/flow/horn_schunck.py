@@ -490,8 +490,9 @@ def horn_schunck(I1, I2, alpha: float = 5.0, num_iter: int = 100, levels=1, *, w
 
 # --------------------------------------------------------------------------- coarse to fine
 
-def _gradient(image):
-    return five_point_derivative(image, axis=1, border="replicate"), five_point_derivative(image, axis=0, border="replicate")
+def _gradient(image, out=(None, None)):
+    """Ix, Iy by the five-point derivative, the border repeated (into the pair ``out`` if given)."""
+    return tuple(five_point_derivative(image, axis, "replicate", out=o) for axis, o in zip((1, 0), out))
 
 
 def _median(U, V, size, scratch=None):
@@ -805,20 +806,19 @@ def _texture(J1, J2, texture, sigma):
 
 
 def _edge_weights(U, V, epsilon, exponent, lam, scratch):
-    """``lam`` times the IRLS weights of the smoothness term, per direction of :data:`_FOUR_NEIGHBOURS`: of the
-    pair ahead of each pixel and of the pair behind it, along x and along y (0 beyond the border)."""
+    """``lam`` times the IRLS weights of the smoothness term, of the pair of each pixel and its neighbour in
+    each direction of :data:`_PAIRS` (0 where that neighbour is beyond the border)."""
     coefficients = []
-    for axis, first, second, last, front in ((1, np.s_[:, :-1], np.s_[:, 1:], np.s_[:, -1], np.s_[:, 0]),
-                                             (0, np.s_[:-1, :], np.s_[1:, :], np.s_[-1, :], np.s_[0, :])):
-        ahead, behind = scratch("ahead", axis), scratch("behind", axis)
-        s2 = np.subtract(U[second], U[first], out=ahead[first])      # |w_q - w_p|^2 of each pair p, q
+    for axis, first, second, last in ((1, np.s_[:, :-1], np.s_[:, 1:], np.s_[:, -1]),
+                                      (0, np.s_[:-1, :], np.s_[1:, :], np.s_[-1, :])):
+        weight, difference = scratch("edge weight", axis), scratch("edge difference")
+        s2 = np.subtract(U[second], U[first], out=weight[first])      # |w_q - w_p|^2 of each pair p, q
         np.multiply(s2, s2, out=s2)
-        cv2.accumulateSquare(np.subtract(V[second], V[first], out=behind[second]), s2)
+        cv2.accumulateSquare(np.subtract(V[second], V[first], out=difference[first]), s2)
         charbonnier_weight(s2, epsilon, exponent, out=s2)
         s2 *= lam
-        behind[second] = s2
-        ahead[last], behind[front] = 0, 0
-        coefficients += [ahead, behind]
+        weight[last] = 0
+        coefficients.append(weight)
     return coefficients
 
 
@@ -830,33 +830,32 @@ def _hessian(g, out=None):
             five_point_derivative(g[1], axis=0, border="replicate", out=out[2]))
 
 
-def _linearised(J1, J2, U, V, g1, h1, scratch, channel=0):
+def _linearised(J1, J2, U, V, gradient_constancy, scratch, channel=0):
     """The rows ``(a, b, c)`` of the linearised residuals ``a u + b v + c`` of one pair of frames around (U, V).
 
-    Brightness constancy, one row; with the second derivatives ``h1`` of ``J1`` (not None), gradient
-    constancy, two more (returned apart). The arrays are ``scratch``'s, named by ``channel``.
+    Brightness constancy, one row; with ``gradient_constancy``, gradient constancy, two more (returned
+    apart). The derivatives are those of the mean of the first and the warped second frame, which the
+    five-point filter, being linear, gives as the mean of theirs; likewise the gradient of the
+    brightness residual is the gradient's residual. The arrays are ``scratch``'s, named by ``channel``.
     """
     J2w = remap_cubic(J2, U, V, out=scratch("warped", channel), coordinates=(scratch("x"), scratch("y")))
-    g2 = [five_point_derivative(J2w, axis, "replicate", out=scratch("gradient", axis, channel)) for axis in (1, 0)]
-    # derivatives of the first and the warped frame
-    Ix, Iy = (cv2.addWeighted(a, 0.5, b, 0.5, 0, dst=scratch("mean gradient", k, channel))
-              for k, (a, b) in enumerate(zip(g1, g2)))
-    brightness = [(Ix, Iy, _constant(J2w, J1, Ix, Iy, U, V, scratch("c", 0, channel)))]
-    if h1 is None:
+    mean = cv2.addWeighted(J1, 0.5, J2w, 0.5, 0, dst=scratch("mean", channel))
+    Ix, Iy = _gradient(mean, out=(scratch("gradient", 0, channel), scratch("gradient", 1, channel)))
+    residual = np.subtract(J2w, J1, out=scratch("residual", channel))          # at (U, V)
+    brightness = [(Ix, Iy, _constant(residual, Ix, Iy, U, V, scratch("c", 0, channel)))]
+    if not gradient_constancy:
         return brightness, []
-    h2 = _hessian(g2, out=tuple(scratch("hessian", k, channel) for k in range(3)))
-    Ixx, Ixy, Iyy = (cv2.addWeighted(a, 0.5, b, 0.5, 0, dst=scratch("mean hessian", k, channel))
-                     for k, (a, b) in enumerate(zip(h1, h2)))
-    return brightness, [(Ixx, Ixy, _constant(g2[0], g1[0], Ixx, Ixy, U, V, scratch("c", 1, channel))),
-                        (Ixy, Iyy, _constant(g2[1], g1[1], Ixy, Iyy, U, V, scratch("c", 2, channel)))]
+    Ixx, Ixy, Iyy = _hessian((Ix, Iy), out=tuple(scratch("hessian", k, channel) for k in range(3)))
+    Rx, Ry = _gradient(residual, out=(scratch("gradient residual", 0, channel), scratch("gradient residual", 1, channel)))
+    return brightness, [(Ixx, Ixy, _constant(Rx, Ixx, Ixy, U, V, scratch("c", 1, channel))),
+                        (Ixy, Iyy, _constant(Ry, Ixy, Iyy, U, V, scratch("c", 2, channel)))]
 
 
-def _constant(warped, first, a, b, U, V, out):
-    """``warped - first - a U - b V``: the constant of the residual linearised around (U, V), into ``out``."""
-    np.subtract(first, warped, out=out)
-    cv2.accumulateProduct(a, U, out)
+def _constant(residual, a, b, U, V, out):
+    """``residual - a U - b V``: the constant of a residual linearised around (U, V), into ``out``."""
+    np.multiply(a, U, out=out)
     cv2.accumulateProduct(b, V, out)
-    return np.negative(out, out=out)
+    return np.subtract(residual, out, out=out)
 
 
 class _Scratch:
@@ -879,17 +878,14 @@ def _robust_level(J1, J2, U, V, *, texture, sigma, structure_weight, lam, epsilo
     scratch = _Scratch(J1.shape, arena)
     T1, T2 = _texture(J1, J2, texture, sigma)
     channels = [(T1, T2, 1.0)] + ([(J1, J2, structure_weight)] if texture and structure_weight else [])
-    gradients = [[five_point_derivative(K1, axis, "replicate", out=scratch("first gradient", axis, k)) for axis in (1, 0)]
-                 for k, (K1, _, _) in enumerate(channels)]
-    hessian = _hessian(gradients[0], out=tuple(scratch("first hessian", k) for k in range(3))) if gamma else None
     U, V = U.astype(np.float32), V.astype(np.float32)
-    sor = MulticolourSOR(U.shape, np.float32, _FOUR_NEIGHBOURS, clamp=False, arena=arena)
+    sor = MulticolourSOR(U.shape, np.float32, _PAIRS, clamp=False, symmetric=True, arena=arena)
     system = arena("system", shape=(5, *J1.shape))           # A11, A12, A22, B1, B2, reused by every update
     for _ in range(warps):
         inside = _inside(J1.shape, U, V, scratch)
         terms = []                                    # (weight, rows) penalised as psi(sum of the rows' squares)
-        for k, ((K1, K2, weight), g1) in enumerate(zip(channels, gradients)):
-            brightness, gradient = _linearised(K1, K2, U, V, g1, hessian if k == 0 else None, scratch, k)
+        for k, (K1, K2, weight) in enumerate(channels):    # gradient constancy on the first channel
+            brightness, gradient = _linearised(K1, K2, U, V, bool(gamma) and k == 0, scratch, k)
             terms.append((weight, brightness))
             if gradient:
                 terms.append((gamma, gradient))
@@ -902,8 +898,9 @@ def _robust_level(J1, J2, U, V, *, texture, sigma, structure_weight, lam, epsilo
     return U, V
 
 
-#: The neighbours of the robust smoothness term, in the order of its coefficients.
-_FOUR_NEIGHBOURS = ((0, 1), (0, -1), (1, 0), (-1, 0))
+#: The pairs of the robust smoothness term, each pixel and its neighbour in these directions (the
+#: 4-neighbourhood), in the order of its coefficients.
+_PAIRS = ((0, 1), (1, 0))
 
 
 def _data_system(terms, U, V, inside, epsilon, exponent, system, scratch):
