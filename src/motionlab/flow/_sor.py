@@ -27,6 +27,7 @@ References
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Callable, Sequence
 
 import cv2
@@ -113,17 +114,29 @@ class MulticolourSOR:
     def _set_coefficients(self, coefficients):
         if len(coefficients) != len(self.directions):
             raise ValueError(f"expected {len(self.directions)} coefficients, one per direction; got {len(coefficients)}")
-        constant = all(np.isscalar(c) for c in coefficients)
-        if constant and tuple(map(float, coefficients)) == self._constants:
-            return                                   # Horn-Schunck's constant weights: packed once per grid
-        self._constants = tuple(map(float, coefficients)) if constant else None
+        if all(np.isscalar(c) for c in coefficients):     # Horn-Schunck's constant weights: packed once per grid
+            constants = tuple(map(float, coefficients))
+            if constants != self._constants:
+                self._constants = constants
+                self._use(_constant_weights(self.shape, self.dtype.str, self.directions, constants, self.clamp))
+            return
+        self._constants = None
         weights = _border_rule(zip(self.directions, coefficients), self.shape, self.dtype, self.clamp)
-        if weights.keys() != self.weights.keys():          # the first call, or another border rule
-            self.weights = {d: self._zeros(("weight", d), self.frame.shape[1:]) for d in weights}
-            self._plan = [self._class_plan(a, b) for a, b in COLOURS]
+        if weights.keys() != self.weights.keys() or any(not w.flags.writeable for w in self.weights.values()):
+            self._use({d: self._zeros(("weight", d), self.frame.shape[1:]) for d in weights})
         for direction, weight in weights.items():
             _pack_into(self.weights[direction][:, :, 1:-1, 1:-1], weight)
-        for (sums, _, _), (a, b) in zip(self._plan, COLOURS):       # d_p, the sum of p's coefficients
+        self._set_diagonal()
+
+    def _use(self, weights):
+        """Solve with these framed packed coefficients from now on."""
+        self.weights = weights
+        self._plan = [self._class_plan(a, b) for a, b in COLOURS]
+        self._set_diagonal()
+
+    def _set_diagonal(self):
+        """d_p, the sum of the coefficients of p's equation."""
+        for (sums, _, _), (a, b) in zip(self._plan, COLOURS):
             diagonal = self.diagonal[a, b]
             diagonal.fill(0)
             for _, coefficient in sums[0][2]:
@@ -219,6 +232,19 @@ def _unpack(classes, shape, out=None):
     return out
 
 
+@lru_cache(maxsize=32)
+def _constant_weights(shape, dtype, directions, constants, clamp):
+    """Framed packed constant coefficients after the border rule, read-only (cached: a pyramid has a few grids)."""
+    weights = _border_rule(zip(directions, constants), shape, np.dtype(dtype), clamp)
+    rows, cols = (shape[0] + 1) // 2, (shape[1] + 1) // 2
+    framed = {}
+    for direction, weight in weights.items():
+        framed[direction] = np.zeros((2, 2, rows + 2, cols + 2), dtype)
+        _pack_into(framed[direction][:, :, 1:-1, 1:-1], weight)
+        framed[direction].flags.writeable = False
+    return framed
+
+
 def _border_rule(coefficients, shape, dtype, clamp):
     """{(dy, dx): (H, W) coefficient}; with ``clamp``, the replicated border made explicit.
 
@@ -228,14 +254,22 @@ def _border_rule(coefficients, shape, dtype, clamp):
     """
     if not clamp:
         return {direction: np.broadcast_to(np.asarray(c, dtype), shape) for direction, c in coefficients}
-    height, width = shape
-    rows, cols = np.arange(height)[:, None], np.arange(width)[None, :]
     weights = {}
     for (dy, dx), c in coefficients:
-        full = np.broadcast_to(np.asarray(c, dtype), shape)
-        in_y = (rows + dy >= 0) & (rows + dy < height)
-        in_x = (cols + dx >= 0) & (cols + dx < width)
-        for (ey, ex), mask in (((dy, dx), in_y & in_x), ((dy, 0), in_y & ~in_x), ((0, dx), ~in_y & in_x)):
-            if (ey, ex) != (0, 0) and mask.any():
-                weights[ey, ex] = weights.get((ey, ex), 0) + np.where(mask, full, 0).astype(dtype)
+        c = np.broadcast_to(np.asarray(c, dtype), shape)
+        (rows_in, rows_out), (cols_in, cols_out) = _within(dy, shape[0]), _within(dx, shape[1])
+        for direction, rows, cols in (((dy, dx), rows_in, cols_in), ((dy, 0), rows_in, cols_out),
+                                      ((0, dx), rows_out, cols_in)):
+            if direction != (0, 0) and rows.stop > rows.start and cols.stop > cols.start:
+                weight = weights.setdefault(direction, np.zeros(shape, dtype))
+                weight[rows, cols] += c[rows, cols]
     return weights
+
+
+def _within(step, n):
+    """The indices i of an axis of length n whose neighbour i + step is on it, and those whose is not (slices)."""
+    if step > 0:
+        return slice(0, n - 1), slice(n - 1, n)
+    if step < 0:
+        return slice(1, n), slice(0, 1)
+    return slice(0, n), slice(0, 0)
