@@ -278,19 +278,23 @@ _HS_NEIGHBOURS = tuple((dy - 1, dx - 1, float(HS_AVERAGE_KERNEL[dy, dx]))
 SOLVERS = ("jacobi", "sor")
 
 
-def _solve(Ix, Iy, It, alpha, num_iter, U, V, tol, callback, solver, omega, sor=None):
+def _solve(Ix, Iy, It, alpha, num_iter, U, V, tol, callback, solver, omega, sor=None, scratch=None):
     """The Horn-Schunck equations from (U, V), by the paper's Jacobi iteration or by SOR (``sor``: the
-    :class:`~motionlab.flow._sor.MulticolourSOR` of this grid, made here if None)."""
+    :class:`~motionlab.flow._sor.MulticolourSOR` of this grid, made here if None; its data terms in
+    ``scratch``'s arrays if given)."""
     if solver == "jacobi":
         return _jacobi(Ix, Iy, It, alpha, num_iter, U, V, tol, callback)
     sor = sor or _hs_sor(Ix.shape, Ix.dtype)
+    scratch = scratch or _Scratch(Ix.shape)
+    system = [np.multiply(a, b, out=scratch(name, dtype=Ix.dtype)) for name, a, b in (
+        ("A11", Ix, Ix), ("A12", Ix, Iy), ("A22", Iy, Iy), ("B1", Ix, It), ("B2", Iy, It))]
     weights = [alpha ** 2 * w for _, _, w in _HS_NEIGHBOURS]
-    return sor.solve(Ix * Ix, Ix * Iy, Iy * Iy, Ix * It, Iy * It, weights, U, V, omega, num_iter, tol, callback)
+    return sor.solve(*system, weights, U, V, omega, num_iter, tol, callback)
 
 
-def _hs_sor(shape, dtype):
+def _hs_sor(shape, dtype, arena=None):
     """The multicolour SOR of Horn & Schunck's 8-neighbour average, on this grid."""
-    return MulticolourSOR(shape, dtype, [(dy, dx) for dy, dx, _ in _HS_NEIGHBOURS], clamp=True)
+    return MulticolourSOR(shape, dtype, [(dy, dx) for dy, dx, _ in _HS_NEIGHBOURS], clamp=True, arena=arena)
 
 
 def _check_solver(solver, omega):
@@ -482,7 +486,8 @@ def horn_schunck(I1, I2, alpha: float = 5.0, num_iter: int = 100, levels=1, *, w
         U, V, _ = _solve(Ix, Iy, It, alpha, num_iter, U, V, tol, callback, solver, omega)
     else:
         level = partial(_warped_horn_schunck, alpha=alpha, num_iter=num_iter, warps=warps,
-                        median_size=median_size, tol=tol, solver=solver, omega=omega, fast_warp=bool(fast_warp))
+                        median_size=median_size, tol=tol, solver=solver, omega=omega, fast_warp=bool(fast_warp),
+                        arena=Arena())
         U, V = coarse_to_fine(I1.astype(dtype), I2.astype(dtype), level, levels - 1, scale,
                               U.astype(dtype), V.astype(dtype))
     return U.astype(np.float64), V.astype(np.float64)
@@ -507,17 +512,21 @@ def _median(U, V, size, scratch=None):
     if scratch is None:
         return tuple(x.astype(U.dtype, copy=False) for x in cv2.split(cv2.medianBlur(cv2.merge(pair), size)))
     both = cv2.medianBlur(cv2.merge(pair, scratch("pair", channels=2)), size, scratch("median", channels=2))
-    return tuple(cv2.extractChannel(both, k, scratch("flow", k)) for k in (0, 1))
+    return tuple(cv2.extractChannel(both, k, scratch("flow", k)).astype(U.dtype, copy=False) for k in (0, 1))
 
 
 def _warped_horn_schunck(J1, J2, U, V, *, alpha, num_iter, warps, median_size, tol, solver="jacobi",
-                         omega=1.0, fast_warp=False):
-    """The solver of one pyramid level: ``warps`` times, a warp, Jacobi iterations, a median filter."""
-    gradient1 = _gradient(J1)
-    sor = _hs_sor(J1.shape, J1.dtype) if solver == "sor" else None
+                         omega=1.0, fast_warp=False, arena=None):
+    """The solver of one pyramid level: ``warps`` times, a warp, Jacobi iterations, a median filter. Its
+    arrays come from ``arena`` (reset first: the level before is done with it)."""
+    arena = arena or Arena()
+    arena.reset()
+    scratch = _Scratch(J1.shape, arena)
+    gradient1 = _gradient(J1, out=(scratch("first gradient", 0, dtype=J1.dtype), scratch("first gradient", 1, dtype=J1.dtype)))
+    sor = _hs_sor(J1.shape, J1.dtype, arena) if solver == "sor" else None
     for _ in range(warps):
-        U, V = _warp_step(J1, J2, gradient1, U, V, alpha, num_iter, tol, solver, omega, fast_warp, sor)
-        U, V = _median(U, V, median_size)
+        U, V = _warp_step(J1, J2, gradient1, U, V, alpha, num_iter, tol, solver, omega, fast_warp, sor, scratch)
+        U, V = _median(U, V, median_size, scratch)
     return U, V
 
 
@@ -527,7 +536,7 @@ def _inside(shape, U, V, scratch=None):
     inside, below = scratch("inside", dtype=bool), scratch("inside, below", dtype=bool)
     inside.fill(True)
     for F, grid in ((U, np.arange(shape[1])[None, :]), (V, np.arange(shape[0])[:, None])):
-        position = np.add(grid, F, out=scratch("position", dtype=F.dtype))
+        position = np.add(grid, F, out=scratch("position", dtype=np.float64))   # exact for float32 flows
         inside &= np.greater_equal(position, 0, out=below)
         inside &= np.less_equal(position, grid.size - 1, out=below)
     mask = scratch("inside mask", dtype=U.dtype)
@@ -535,7 +544,8 @@ def _inside(shape, U, V, scratch=None):
     return mask
 
 
-def _warp_step(J1, J2, gradient1, U, V, alpha, num_iter, tol, solver="jacobi", omega=1.0, fast_warp=False, sor=None):
+def _warp_step(J1, J2, gradient1, U, V, alpha, num_iter, tol, solver="jacobi", omega=1.0, fast_warp=False, sor=None,
+               scratch=None):
     """One warp: linearise brightness constancy around (U, V) and iterate on the whole flow.
 
     With ``J2w = J2(x + U, y + V)``, the constraint for the flow ``(u, v)`` is
@@ -543,14 +553,24 @@ def _warp_step(J1, J2, gradient1, U, V, alpha, num_iter, tol, solver="jacobi", o
     ``It = J2w - J1 - Ix U - Iy V``, so the same Jacobi update applies to ``(u, v)``,
     and the smoothness term acts on the whole flow, not on the increment.
     """
-    J2w = remap_cubic(J2, U, V).astype(J2.dtype, copy=False) if fast_warp else _warp(J2, U, V, 3, None)
-    inside = _inside(J1.shape, U, V)
-    gx2, gy2 = _gradient(J2w)
+    scratch = scratch or _Scratch(J1.shape)
+    array = partial(scratch, dtype=J1.dtype)
+    if fast_warp:
+        J2w = remap_cubic(J2, U, V, coordinates=(scratch("x"), scratch("y"))).astype(J2.dtype, copy=False)
+    else:
+        J2w = _warp(J2, U, V, 3, None)
+    inside = _inside(J1.shape, U, V, scratch)
     # derivatives averaged over the first and the warped second frame; none outside the image
-    Ix = 0.5 * (gradient1[0] + gx2) * inside
-    Iy = 0.5 * (gradient1[1] + gy2) * inside
-    It = (J2w - J1) * inside - Ix * U - Iy * V
-    U, V, _ = _solve(Ix, Iy, It, alpha, num_iter, U, V, tol, None, solver, omega, sor)
+    Ix, Iy = _gradient(J2w, out=(array("Ix"), array("Iy")))
+    for first, mean in zip(gradient1, (Ix, Iy)):
+        mean += first
+        mean *= 0.5
+        mean *= inside
+    It, product = np.subtract(J2w, J1, out=array("It")), array("product")
+    It *= inside
+    It -= np.multiply(Ix, U, out=product)
+    It -= np.multiply(Iy, V, out=product)
+    U, V, _ = _solve(Ix, Iy, It, alpha, num_iter, U, V, tol, None, solver, omega, sor, scratch)
     return U, V
 
 
