@@ -531,14 +531,17 @@ def _warped_horn_schunck(J1, J2, U, V, *, alpha, num_iter, warps, median_size, t
 
 
 def _inside(shape, U, V, scratch=None):
-    """Pixels whose warped position stays inside the image: 1 there, 0 elsewhere (``U``'s dtype)."""
+    """Pixels whose warped position stays inside the image: 1 there, 0 elsewhere (``U``'s dtype).
+
+    ``0 <= x + U <= W - 1`` is tested as ``-x <= U <= W - 1 - x``: exact, where the sum in ``U``'s
+    precision would round.
+    """
     scratch = scratch or _Scratch(shape)
-    inside, below = scratch("inside", dtype=bool), scratch("inside, below", dtype=bool)
+    inside, test = scratch("inside", dtype=bool), scratch("inside, test", dtype=bool)
     inside.fill(True)
-    for F, grid in ((U, np.arange(shape[1])[None, :]), (V, np.arange(shape[0])[:, None])):
-        position = np.add(grid, F, out=scratch("position", dtype=np.float64))   # exact for float32 flows
-        inside &= np.greater_equal(position, 0, out=below)
-        inside &= np.less_equal(position, grid.size - 1, out=below)
+    for F, grid in ((U, np.arange(shape[1], dtype=U.dtype)[None, :]), (V, np.arange(shape[0], dtype=V.dtype)[:, None])):
+        inside &= np.greater_equal(F, -grid, out=test)
+        inside &= np.less_equal(F, grid.size - 1 - grid, out=test)
     mask = scratch("inside mask", dtype=U.dtype)
     np.copyto(mask, inside)
     return mask
@@ -827,17 +830,24 @@ def _texture(J1, J2, texture, sigma):
 
 def _edge_weights(U, V, epsilon, exponent, lam, scratch):
     """``lam`` times the IRLS weights of the smoothness term, of the pair of each pixel and its neighbour in
-    each direction of :data:`_PAIRS` (0 where that neighbour is beyond the border)."""
+    each direction of :data:`_PAIRS` (0 where that neighbour is beyond the border).
+
+    Computed on the flattened images, where the pair of pixels ``i`` and ``i + step`` is contiguous
+    (NumPy is several times slower on the strided views of the columns); the pairs that wrap around
+    a row end are then cut.
+    """
+    height, width = U.shape
+    u, v = U.ravel(), V.ravel()
     coefficients = []
-    for axis, first, second, last in ((1, np.s_[:, :-1], np.s_[:, 1:], np.s_[:, -1]),
-                                      (0, np.s_[:-1, :], np.s_[1:, :], np.s_[-1, :])):
-        weight, difference = scratch("edge weight", axis), scratch("edge difference")
-        s2 = np.subtract(U[second], U[first], out=weight[first])      # |w_q - w_p|^2 of each pair p, q
+    for axis, step in ((1, 1), (0, width)):
+        weight, difference = scratch("edge weight", axis), scratch("edge difference").ravel()
+        n = u.size - step
+        s2 = np.subtract(u[step:], u[:n], out=weight.ravel()[:n])      # |w_q - w_p|^2 of each pair p, q
         np.multiply(s2, s2, out=s2)
-        cv2.accumulateSquare(np.subtract(V[second], V[first], out=difference[first]), s2)
+        cv2.accumulateSquare(np.subtract(v[step:], v[:n], out=difference[:n]), s2)
         charbonnier_weight(s2, epsilon, exponent, out=s2)
         s2 *= lam
-        weight[last] = 0
+        weight[(slice(None), -1) if axis == 1 else (-1, slice(None))] = 0
         coefficients.append(weight)
     return coefficients
 
@@ -851,7 +861,8 @@ def _hessian(g, out=None):
 
 
 def _linearised(J1, J2, U, V, gradient_constancy, scratch, channel=0):
-    """The rows ``(a, b, c)`` of the linearised residuals ``a u + b v + c`` of one pair of frames around (U, V).
+    """The rows ``(a, b, c, r)`` of the linearised residuals ``a u + b v + c`` of one pair of frames around
+    (U, V), ``r`` their value at (U, V).
 
     Brightness constancy, one row; with ``gradient_constancy``, gradient constancy, two more (returned
     apart). The derivatives are those of the mean of the first and the warped second frame, which the
@@ -862,13 +873,13 @@ def _linearised(J1, J2, U, V, gradient_constancy, scratch, channel=0):
     mean = cv2.addWeighted(J1, 0.5, J2w, 0.5, 0, dst=scratch("mean", channel))
     Ix, Iy = _gradient(mean, out=(scratch("gradient", 0, channel), scratch("gradient", 1, channel)))
     residual = np.subtract(J2w, J1, out=scratch("residual", channel))          # at (U, V)
-    brightness = [(Ix, Iy, _constant(residual, Ix, Iy, U, V, scratch("c", 0, channel)))]
+    brightness = [(Ix, Iy, _constant(residual, Ix, Iy, U, V, scratch("c", 0, channel)), residual)]
     if not gradient_constancy:
         return brightness, []
     Ixx, Ixy, Iyy = _hessian((Ix, Iy), out=tuple(scratch("hessian", k, channel) for k in range(3)))
     Rx, Ry = _gradient(residual, out=(scratch("gradient residual", 0, channel), scratch("gradient residual", 1, channel)))
-    return brightness, [(Ixx, Ixy, _constant(Rx, Ixx, Ixy, U, V, scratch("c", 1, channel))),
-                        (Ixy, Iyy, _constant(Ry, Ixy, Iyy, U, V, scratch("c", 2, channel)))]
+    return brightness, [(Ixx, Ixy, _constant(Rx, Ixx, Ixy, U, V, scratch("c", 1, channel)), Rx),
+                        (Ixy, Iyy, _constant(Ry, Ixy, Iyy, U, V, scratch("c", 2, channel)), Ry)]
 
 
 def _constant(residual, a, b, U, V, out):
@@ -909,8 +920,8 @@ def _robust_level(J1, J2, U, V, *, texture, sigma, structure_weight, lam, epsilo
             terms.append((weight, brightness))
             if gradient:
                 terms.append((gamma, gradient))
-        for _ in range(reweights):
-            _data_system(terms, U, V, inside, data_epsilon, exponent, system, scratch)
+        for update in range(reweights):
+            _data_system(terms, U, V, inside, data_epsilon, exponent, system, scratch, at_linearisation=update == 0)
             coefficients = _edge_weights(U, V, epsilon, exponent, lam, scratch)
             U, V, _ = sor.solve(*system, coefficients, U, V, omega, num_iter, tol,
                                 out=(scratch("solved", 0), scratch("solved", 1)))
@@ -923,31 +934,47 @@ def _robust_level(J1, J2, U, V, *, texture, sigma, structure_weight, lam, epsilo
 _PAIRS = ((0, 1), (1, 0))
 
 
-def _data_system(terms, U, V, inside, epsilon, exponent, system, scratch):
+def _data_system(terms, U, V, inside, epsilon, exponent, system, scratch, at_linearisation=False):
     """The weighted least squares of the data terms, their weights frozen at (U, V): A11, A12, A22, B1, B2
     into ``system``.
 
-    Each term's rows ``(a, b, c)`` share the weight ``psi'`` of the sum of their squared residuals
-    ``a U + b V + c``, and add ``w a a, w a b, w b b, w a c, w b c`` to the system. cv2's accumulate
-    functions fuse each product with its sum.
+    Each term's rows ``(a, b, c, r)`` share the weight ``psi'`` of the sum of their squared residuals
+    ``a U + b V + c`` (``r``, when (U, V) is still the point ``at_linearisation``), and add
+    ``w a a, w a b, w b b, w a c, w b c`` to the system. cv2's accumulate functions fuse each product
+    with its sum; the first row writes the system instead of adding to it.
     """
-    system.fill(0)
     A11, A12, A22, B1, B2 = system
     residual, s2, weighted = scratch("residual"), scratch("squares"), scratch("weighted")
+    first = True
     for weight, rows in terms:
-        s2.fill(0)
-        for a, b, c in rows:
-            np.copyto(residual, c)
-            cv2.accumulateProduct(a, U, residual)
-            cv2.accumulateProduct(b, V, residual)
-            cv2.accumulateSquare(residual, s2)
+        for k, (a, b, c, at_point) in enumerate(rows):
+            r = at_point if at_linearisation else _residual(a, b, c, U, V, residual)
+            if k == 0:
+                np.multiply(r, r, out=s2)
+            else:
+                cv2.accumulateSquare(r, s2)
         w = charbonnier_weight(s2, epsilon, exponent, out=s2)
         w *= inside
-        w *= weight
-        for a, b, c in rows:
+        if weight != 1:
+            w *= weight
+        for a, b, c, _ in rows:
+            add = _write if first else cv2.accumulateProduct
             np.multiply(w, a, out=weighted)
             for other, total in ((a, A11), (b, A12), (c, B1)):
-                cv2.accumulateProduct(weighted, other, total)
+                add(weighted, other, total)
             np.multiply(w, b, out=weighted)
             for other, total in ((b, A22), (c, B2)):
-                cv2.accumulateProduct(weighted, other, total)
+                add(weighted, other, total)
+            first = False
+
+
+def _residual(a, b, c, U, V, out):
+    """``a U + b V + c`` into ``out``."""
+    np.copyto(out, c)
+    cv2.accumulateProduct(a, U, out)
+    return cv2.accumulateProduct(b, V, out)
+
+
+def _write(x, y, out):
+    """``out = x y``: the first product, where cv2.accumulateProduct would add it."""
+    return np.multiply(x, y, out=out)
