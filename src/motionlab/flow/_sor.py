@@ -98,11 +98,14 @@ class MulticolourSOR:
         self._set_system(A11, A12, A22, B1, B2, omega)
         for k in (0, 1):
             _pack_into(self.frame[k, :, :, 1:-1, 1:-1], (U, V)[k])
+        sweep = self._sweep_calls(1.0 - omega, tol)
         for k in range(num_iter):
-            change = self._sweep(1.0 - omega, tol)
+            self._changes = []
+            for function, arguments in sweep:
+                function(*arguments)
             if callback is not None:
                 callback(k + 1, *(x.astype(np.float64) for x in self.flow()))
-            if tol and change < tol:
+            if tol and max(self._changes) < tol:
                 return (*self.flow(out), k + 1)
         return (*self.flow(out), num_iter)
 
@@ -140,7 +143,7 @@ class MulticolourSOR:
             diagonal = self.diagonal[a, b]
             diagonal.fill(0)
             for _, coefficient in sums[0][2]:
-                diagonal += coefficient
+                cv2.add(diagonal, coefficient, dst=diagonal)      # the coefficients are strided views
 
     def _neighbour(self, framed, a, b, dy, dx):
         """The view of ``framed`` (a packed array with a frame) that holds, for each pixel of class (a, b),
@@ -170,7 +173,7 @@ class MulticolourSOR:
         m11 += self.diagonal
         m22 += self.diagonal
         np.multiply(m11, m22, out=det)
-        det -= m12 * m12
+        det -= np.multiply(m12, m12, out=inverse)
         inverse.fill(0)
         np.divide(omega, det, out=inverse, where=det != 0)   # inert pixels stay put
         np.multiply(m22, inverse, out=self.on_diagonal[0])
@@ -181,26 +184,31 @@ class MulticolourSOR:
             _pack_into(self.rhs[k], B)
         np.negative(self.rhs, out=self.rhs)
 
-    def _sweep(self, keep, tol):
-        """One sweep over the four classes; the largest change if ``tol``.
+    def _sweep_calls(self, keep, tol):
+        """One sweep over the four classes as a flat list of (function, arguments), which the interpreter runs
+        faster than the nested loops it unrolls; with ``tol``, each class's change is recorded in
+        ``self._changes``.
 
         cv2.accumulateProduct (dst += src1 * src2) is a fused multiply-add: one pass over memory where
         NumPy needs two, and at full speed on the framed views' strides, where NumPy's loops slow down.
         """
-        accumulate, change = cv2.accumulateProduct, 0.0
-        for sums, solves, block in self._plan:
+        accumulate, calls = cv2.accumulateProduct, []
+        for c, (sums, solves, block) in enumerate(self._plan):
             for total, rhs, neighbours in sums:             # sum_q c_pq w_q - b_p, for u and for v
-                np.copyto(total, rhs)
-                for neighbour, weight in neighbours:
-                    accumulate(neighbour, weight, total)
-            previous = block.copy() if tol else None
-            for w, diagonal, total, off_diagonal, other in solves:   # w <- (1 - omega) w + omega M^-1 (sum - b)
-                cv2.multiply(w, keep, dst=w)
-                accumulate(diagonal, total, w)
-                accumulate(off_diagonal, other, w)
+                calls.append((np.copyto, (total, rhs)))
+                calls += [(accumulate, (neighbour, weight, total)) for neighbour, weight in neighbours]
             if tol:
-                change = max(change, float(np.abs(block - previous).max()))
-        return change
+                previous = self._zeros(("previous", c), block.shape)
+                calls.append((np.copyto, (previous, block)))
+            for w, diagonal, total, off_diagonal, other in solves:   # w <- (1 - omega) w + omega M^-1 (sum - b)
+                calls += [(cv2.multiply, (w, keep, w)), (accumulate, (diagonal, total, w)),
+                          (accumulate, (off_diagonal, other, w))]
+            if tol:
+                calls.append((self._record_change, (block, previous)))
+        return calls
+
+    def _record_change(self, block, previous):
+        self._changes.append(float(np.abs(block - previous).max()))
 
 
 def _pack_into(out, x):

@@ -815,9 +815,9 @@ def _local_mean(image, sigma):
 
 def _normalized(*frames):
     """The frames scaled by one factor, so that their joint standard deviation is the reference contrast."""
-    spread = float(np.std(np.stack(frames)))
+    spread = float(np.std(frames[0] if len(frames) == 1 else np.stack(frames)))
     factor = REFERENCE_CONTRAST / spread if spread > 0 else 1.0
-    scaled = tuple((frame * factor).astype(np.float32) for frame in frames)
+    scaled = tuple(np.multiply(frame, factor, dtype=np.float32) for frame in frames)
     return scaled if len(scaled) > 1 else scaled[0]
 
 
