@@ -12,7 +12,7 @@ with :math:`w_p = (u_p, v_p)`, :math:`A_p` a symmetric 2x2 matrix from the data 
 (Young 1954) solves each pixel's 2x2 system exactly from its neighbours' latest values and moves
 ``omega`` times that far. The pixels are split into four colour classes by the parity of their
 row and column: no two pixels of a class are 8-neighbours, so a whole class is updated at once,
-in NumPy, and the classes follow each other in Gauss-Seidel order.
+array by array, and the classes follow each other in Gauss-Seidel order.
 
 Each class is stored as its own array, with a frame of zeros, so that the neighbour of class
 ``(a, b)`` in direction ``(dy, dx)`` is a shifted view of class ``((a + dy) % 2, (b + dx) % 2)``,
