@@ -74,7 +74,7 @@ class MulticolourSOR:
         self.diagonal = self._zeros("diagonal", packed)
         self.m11, self.m12, self.m22, self.det, self.inverse, self.off_diagonal = (
             self._zeros(name, packed) for name in ("m11", "m12", "m22", "det", "inverse", "off-diagonal"))
-        self.on_diagonal, self.rhs = self._zeros("on-diagonal", (2, *packed)), self._zeros("rhs", (2, *packed))
+        self.on_diagonal, self.b, self.rhs = (self._zeros(name, (2, *packed)) for name in ("on-diagonal", "b", "rhs"))
         self.totals = self._zeros("totals", (2, self.rows, self.cols))
         self._constants = None
 
@@ -142,7 +142,7 @@ class MulticolourSOR:
         for (sums, _, _), (a, b) in zip(self._plan, COLOURS):
             diagonal = self.diagonal[a, b]
             diagonal.fill(0)
-            for _, coefficient in sums[0][2]:
+            for _, coefficient in sums[0][1]:
                 cv2.add(diagonal, coefficient, dst=diagonal)      # the coefficients are strided views
 
     def _neighbour(self, framed, a, b, dy, dx):
@@ -161,13 +161,13 @@ class MulticolourSOR:
         sums, solves, Q = [], [], self.frame
         for k in (0, 1):
             neighbours = [(self._neighbour(Q[k], a, b, dy, dx), c) for (dy, dx), c in coefficients]
-            sums.append((self.totals[k], self.rhs[k, a, b], neighbours))
-            solves.append((Q[k, a, b, 1:-1, 1:-1], self.on_diagonal[k, a, b], self.totals[k], self.off_diagonal[a, b],
-                           self.totals[1 - k]))
+            sums.append((self.totals[k], neighbours))
+            solves.append((Q[k, a, b, 1:-1, 1:-1], self.rhs[k, a, b], self.on_diagonal[k, a, b], self.totals[k],
+                           self.off_diagonal[a, b], self.totals[1 - k]))
         return sums, solves, Q[:, a, b, 1:-1, 1:-1]
 
     def _set_system(self, A11, A12, A22, B1, B2, omega):
-        """omega M^-1 = omega / det [[m22, -m12], [-m12, m11]] per pixel, M = A + d I, and -b."""
+        """omega M^-1 = omega / det [[m22, -m12], [-m12, m11]] per pixel, M = A + d I, and -omega M^-1 b."""
         m11, m12, m22, det, inverse = self.m11, self.m12, self.m22, self.det, self.inverse
         _pack_into(m11, A11), _pack_into(m12, A12), _pack_into(m22, A22)
         m11 += self.diagonal
@@ -180,8 +180,12 @@ class MulticolourSOR:
         np.multiply(m11, inverse, out=self.on_diagonal[1])
         np.multiply(m12, inverse, out=self.off_diagonal)
         np.negative(self.off_diagonal, out=self.off_diagonal)   # shared by u and v
+        b = self.b
         for k, B in enumerate((B1, B2)):
-            _pack_into(self.rhs[k], B)
+            _pack_into(b[k], B)
+        for k in (0, 1):                                     # -omega M^-1 b, det as scratch
+            np.multiply(self.on_diagonal[k], b[k], out=self.rhs[k])
+            self.rhs[k] += np.multiply(self.off_diagonal, b[1 - k], out=det)
         np.negative(self.rhs, out=self.rhs)
 
     def _sweep_calls(self, keep, tol):
@@ -194,14 +198,18 @@ class MulticolourSOR:
         """
         accumulate, calls = cv2.accumulateProduct, []
         for c, (sums, solves, block) in enumerate(self._plan):
-            for total, rhs, neighbours in sums:             # sum_q c_pq w_q - b_p, for u and for v
-                calls.append((np.copyto, (total, rhs)))
-                calls += [(accumulate, (neighbour, weight, total)) for neighbour, weight in neighbours]
+            for total, neighbours in sums:                   # sum_q c_pq w_q, for u and for v
+                if not neighbours:
+                    calls.append((total.fill, (0,)))
+                for i, (neighbour, weight) in enumerate(neighbours):
+                    calls.append((cv2.multiply, (neighbour, weight, total)) if i == 0 else
+                                 (accumulate, (neighbour, weight, total)))
             if tol:
                 previous = self._zeros(("previous", c), block.shape)
                 calls.append((np.copyto, (previous, block)))
-            for w, diagonal, total, off_diagonal, other in solves:   # w <- (1 - omega) w + omega M^-1 (sum - b)
-                calls += [(cv2.multiply, (w, keep, w)), (accumulate, (diagonal, total, w)),
+            for w, rhs, diagonal, total, off_diagonal, other in solves:
+                # w <- (1 - omega) w + omega M^-1 (sum - b), the last term's -omega M^-1 b precomputed in rhs
+                calls += [(cv2.scaleAdd, (w, keep, rhs, w)), (accumulate, (diagonal, total, w)),
                           (accumulate, (off_diagonal, other, w))]
             if tol:
                 calls.append((self._record_change, (block, previous)))
