@@ -399,6 +399,19 @@ def test_charbonnier_weight_is_the_derivative_of_the_penalty_in_s_squared():
     assert np.allclose(charbonnier(np.array([9.0]), 1e-6), 3.0)  # ~|s| for s >> epsilon
 
 
+def test_charbonnier_weight_in_place_and_on_a_scalar_is_the_same_derivative():
+    from motionlab.flow.horn_schunck import charbonnier, charbonnier_weight
+
+    h = 1e-6
+    for exponent in (0.45, 0.5):
+        numeric = (charbonnier(0.3 + h, 0.1, exponent) - charbonnier(0.3, 0.1, exponent)) / h
+        assert np.isclose(float(charbonnier_weight(0.3, 0.1, exponent)), numeric, rtol=1e-4)
+        s2 = np.array([0.0, 0.3, 2.0])
+        expected = (charbonnier(s2 + h, 0.1, exponent) - charbonnier(s2, 0.1, exponent)) / h
+        result = charbonnier_weight(s2, 0.1, exponent, out=s2)
+        assert result is s2 and np.allclose(s2, expected, rtol=1e-4)
+
+
 @pytest.mark.parametrize("make, bound", [(lambda: sequences.translation(size=(96, 96), shift=(1.0, 0.5)), 0.1),
                                          (lambda: sequences.rotation(size=(96, 96), degrees=2.0), 0.15),
                                          (lambda: sequences.translation(size=(96, 96), shift=(4.3, -2.7)), 0.25)])

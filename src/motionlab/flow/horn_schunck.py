@@ -636,10 +636,8 @@ def charbonnier_weight(s2, epsilon: float = 0.01, exponent: float = 0.5, *, out=
     """
     shifted = np.add(s2, epsilon ** 2, out=out)
     if exponent == 0.5:                      # Charbonnier's: a square root is several times cheaper than a power
-        return np.divide(0.5, np.sqrt(shifted, out=shifted), out=shifted)
-    np.power(shifted, exponent - 1.0, out=shifted)
-    shifted *= exponent
-    return shifted
+        return np.divide(0.5, np.sqrt(shifted, out=out), out=out)
+    return np.multiply(np.power(shifted, exponent - 1.0, out=out), exponent, out=out)
 
 
 def robust_horn_schunck(I1, I2, smoothness: float | None = None, *, epsilon: float | None = None,
