@@ -354,6 +354,15 @@ def test_sor_reaches_the_directly_solved_minimiser_the_jacobi_iteration_reaches(
     assert np.abs(Us - Uj).max() < 1e-6 and np.abs(Vs - Vj).max() < 1e-6
 
 
+def test_sor_stops_once_no_component_moves_by_more_than_tol():
+    I1, I2 = smooth_pair((12, 15))
+    Ud, Vd = direct_solution(I1, I2, 8.0)
+    sweeps = []
+    U, V = horn_schunck(I1, I2, alpha=8.0, num_iter=5000, tol=1e-9, dtype=np.float64, solver="sor",
+                        callback=lambda k, U, V: sweeps.append(k))
+    assert len(sweeps) < 1000 and np.abs(U - Ud).max() < 1e-7 and np.abs(V - Vd).max() < 1e-7
+
+
 def test_sor_needs_several_times_fewer_iterations_than_jacobi():
     I1, I2 = smooth_pair((24, 30))
     Ud, _ = direct_solution(I1, I2, 8.0)
