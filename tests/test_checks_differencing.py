@@ -595,7 +595,7 @@ def am_next_none(frames, thresh=30, min_area=100, blur=0, close_size=0):
             mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, np.ones((close_size, close_size), np.uint8))
         contours = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)[-2]
         boxes = [cv2.boundingRect(c) for c in contours if cv2.contourArea(c) > min_area]
-        out.append((boxes, viz.draw_boxes(frame, boxes, thickness=1)))
+        out.append((boxes, viz.draw_boxes(frame, boxes, thickness=2)))
         previous = gray
     return out
 
@@ -670,7 +670,7 @@ def _am_edit(edit):
 
 
 def _am_pairs(frames, thresh, min_area, blur, close_size, *, first=False, disjoint=False, use_blur=True,
-              include_first=False, blur_first=True):
+              include_first=False, blur_first=True, thickness=2, colour=(0, 255, 0)):
     frames = list(frames)
     grays = [cv2.cvtColor(f, cv2.COLOR_BGR2GRAY) for f in frames]
     if blur and use_blur:
@@ -685,7 +685,7 @@ def _am_pairs(frames, thresh, min_area, blur, close_size, *, first=False, disjoi
         boxes = [cv2.boundingRect(c) for c in contours if cv2.contourArea(c) > min_area]
         picture = frames[b].copy()
         for x, y, w, h in boxes:
-            cv2.rectangle(picture, (x, y), (x + w - 1, y + h - 1), (0, 255, 0), 1)
+            cv2.rectangle(picture, (x, y), (x + w - 1, y + h - 1), colour, thickness)
         out.append((boxes, picture))
     return out
 
@@ -704,6 +704,8 @@ AM_WRONG = {
     "frames read two at a time": (_am_edit(lambda f, *o: _am_pairs(f, *o, disjoint=True)), r"two at a time"),
     "blur ignored": (_am_edit(lambda f, *o: _am_pairs(f, *o, use_blur=False)), r"ignores its argument\(s\) blur:"),
     "boxes not drawn": (_am_edit(_frames_undrawn), r"shows none of the"),
+    "outlines 1 px thick": (_am_edit(lambda f, *o: _am_pairs(f, *o, thickness=1)),
+                            r"outlines are thinner than asked \(\d+ pixels drawn, where outlines 2 px thick take \d+\)"),
     "the first frame not blurred": (_am_edit(lambda f, *o: _am_pairs(f, *o, blur_first=False)),
                                     r"first frame was not blurred"),
     "the whole stream in a list": (am_listed, r"read 5 frames before its difference number 1.*a list of all its frames"),
@@ -725,6 +727,14 @@ def test_annotate_motion_rejects(name):
     wrong, hint = AM_WRONG[name]
     with pytest.raises(AssertionError, match=hint):
         checks.annotate_motion(wrong)
+
+
+def test_annotate_motion_names_outlines_of_another_colour():
+    """Red outlines draw the same pixels as green ones (so the demo cell's count cannot show them): the check can."""
+    red = _am_edit(lambda f, *o: _am_pairs(f, *o, colour=(0, 0, 255)))
+    with pytest.raises(AssertionError, match=r"differs at \(x=\d+, y=\d+\), BGR \(0, 0, 255\), from the frame with "
+                                             r"its boxes drawn as the docstring asks: pure green"):
+        checks.annotate_motion(red)
 
 
 def test_annotate_motion_names_an_unfinished_earlier_exercise():

@@ -1183,7 +1183,21 @@ def _compare_am(actual, expected, case):
             return f"frame {k}: the picture shows none of the {len(want_boxes)} box(es); draw them on it"
         if _outline_too_large(want_boxes, picture):
             return f"frame {k}: {LISTING_DEFECTS['corner'][3:]}"
+        if not np.array_equal(picture, expected[k - 1][1]):
+            return f"frame {k}: {_am_drawing_problem(picture, frame, expected[k - 1][1])}"
     return None
+
+
+def _am_drawing_problem(picture, frame, want) -> str:
+    """How ``picture`` differs from ``want``, the frame with its boxes drawn as the docstring asks."""
+    drawn, want_drawn = (int(np.any(image != frame, axis=2).sum()) for image in (picture, want))
+    if drawn < want_drawn:
+        return (f"the outlines are thinner than asked ({drawn} pixels drawn, where outlines 2 px thick take "
+                f"{want_drawn}); the docstring asks for 2 px")
+    y, x = (int(v) for v in np.argwhere(np.any(picture != want, axis=2))[0])
+    return (f"the picture differs at (x={x}, y={y}), BGR {tuple(int(c) for c in picture[y, x])}, from the frame "
+            f"with its boxes drawn as the docstring asks: pure green (0, 255, 0), 2 px thick, each outline from "
+            f"the box's first pixel to its last")
 
 
 def _hint_am_first(actual, expected, case):
