@@ -375,24 +375,32 @@ def test_sor_needs_several_times_fewer_iterations_than_jacobi():
 
 def test_pyramid_with_sor_converges_to_the_pyramid_with_jacobi():
     pair = sequences.translation(size=(40, 48), shift=(2.2, -1.3))
-    Uj, Vj = horn_schunck(pair.frame1, pair.frame2, levels=2, num_iter=3000, dtype=np.float64)
-    Us, Vs = horn_schunck(pair.frame1, pair.frame2, levels=2, num_iter=300, dtype=np.float64, solver="sor")
+    Uj, Vj = horn_schunck(pair.frame1, pair.frame2, levels=2, num_iter=3000, dtype=np.float64, solver="jacobi")
+    Us, Vs = horn_schunck(pair.frame1, pair.frame2, levels=2, num_iter=300, dtype=np.float64, solver="sor",
+                          fast_warp=False)
     assert np.abs(Us - Uj).max() < 1e-3 and np.abs(Vs - Vj).max() < 1e-3
 
 
-def test_the_fast_options_are_as_accurate_as_the_defaults_on_a_large_translation():
+def test_the_default_pyramid_is_as_accurate_as_the_jacobi_pyramid_on_a_large_translation():
     pair = sequences.translation(size=(96, 96), shift=(4.3, -2.7))
+    jacobi = endpoint_error(*horn_schunck(pair.frame1, pair.frame2, levels="auto", solver="jacobi"), pair.flow, pair.valid)
     default = endpoint_error(*horn_schunck(pair.frame1, pair.frame2, levels="auto"), pair.flow, pair.valid)
-    fast = endpoint_error(*horn_schunck(pair.frame1, pair.frame2, levels="auto", solver="sor", num_iter=15,
-                                        fast_warp=True), pair.flow, pair.valid)
-    assert fast < 0.1 and default < 0.1
+    assert default < 0.1 and jacobi < 0.1
 
 
-def test_the_default_jacobi_path_is_unchanged_by_the_new_options():
+def test_one_level_defaults_to_the_papers_jacobi_and_a_pyramid_to_sor():
+    """The defaults are what the docstring says: Jacobi, 100 iterations on one level; on a pyramid SOR, 8 sweeps
+    per warp and the cv2.remap warp; solver="jacobi" on a pyramid, 100 iterations and the B-spline warp."""
     I1, I2 = smooth_pair()
-    U, V = horn_schunck(I1, I2, levels=2, num_iter=30)
-    Uj, Vj = horn_schunck(I1, I2, levels=2, num_iter=30, solver="jacobi", fast_warp=False)
-    assert np.array_equal(U, Uj) and np.array_equal(V, Vj)
+
+    def same(a, b):
+        return all(np.array_equal(x, y) for x, y in zip(a, b))
+
+    assert same(horn_schunck(I1, I2), horn_schunck(I1, I2, num_iter=100, solver="jacobi"))
+    assert same(horn_schunck(I1, I2, levels=2), horn_schunck(I1, I2, levels=2, solver="sor", num_iter=8, fast_warp=True))
+    assert same(horn_schunck(I1, I2, levels=2, solver="jacobi"),
+                horn_schunck(I1, I2, levels=2, solver="jacobi", num_iter=100, fast_warp=False))
+    assert not same(horn_schunck(I1, I2, levels=2), horn_schunck(I1, I2, levels=2, solver="jacobi"))
 
 
 # --------------------------------------------------------------------------- robust

@@ -41,7 +41,7 @@ COURSE: dict[str, Callable] = {
     "hs_iterate": lambda Ix, Iy, It, alpha=5.0, num_iter=100, U0=None, V0=None:
         flow.hs_iterate(Ix, Iy, It, alpha, num_iter, U0=U0, V0=V0),
     "coarse_to_fine": lambda I1, I2, levels=4, alpha=5.0, num_iter=100, warps=3:
-        flow.horn_schunck(I1, I2, alpha, num_iter, levels, warps=warps, scale=0.5),
+        flow.horn_schunck(I1, I2, alpha, num_iter, levels, warps=warps, scale=0.5, solver="jacobi"),
     "kf_predict": kalman.kf_predict,
     "kf_update": kalman.kf_update,
     "rts_smoother": kalman.rts_smoother,

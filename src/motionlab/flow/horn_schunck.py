@@ -274,8 +274,8 @@ def _jacobi(Ix, Iy, It, alpha, num_iter, U, V, tol, callback):
 _HS_NEIGHBOURS = tuple((dy - 1, dx - 1, float(HS_AVERAGE_KERNEL[dy, dx]))
                        for dy in range(3) for dx in range(3) if HS_AVERAGE_KERNEL[dy, dx])
 
-#: The solvers of the Horn-Schunck equations.
-SOLVERS = ("jacobi", "sor")
+#: The solvers of the Horn-Schunck equations ("auto": Jacobi on one level, SOR on a pyramid).
+SOLVERS = ("auto", "jacobi", "sor")
 
 
 def _solve(Ix, Iy, It, alpha, num_iter, U, V, tol, callback, solver, omega, sor=None, scratch=None):
@@ -295,6 +295,15 @@ def _solve(Ix, Iy, It, alpha, num_iter, U, V, tol, callback, solver, omega, sor=
 def _hs_sor(shape, dtype, arena=None):
     """The multicolour SOR of Horn & Schunck's 8-neighbour average, on this grid."""
     return MulticolourSOR(shape, dtype, [(dy, dx) for dy, dx, _ in _HS_NEIGHBOURS], clamp=True, arena=arena)
+
+
+def _solver_defaults(solver, num_iter, fast_warp, levels):
+    """The solver, the iterations and the warp that ``"auto"`` and None stand for (see :func:`horn_schunck`)."""
+    if solver == "auto":
+        solver = "jacobi" if levels == 1 else "sor"
+    pyramid_sor = solver == "sor" and levels > 1
+    num_iter = (8 if pyramid_sor else 100) if num_iter is None else num_iter
+    return solver, check_positive_int(num_iter, "num_iter", minimum=0), pyramid_sor if fast_warp is None else bool(fast_warp)
 
 
 def _check_solver(solver, omega):
@@ -357,10 +366,10 @@ def _initial_flow(U0, V0, shape):
     return U0.copy(), V0.copy()
 
 
-def horn_schunck(I1, I2, alpha: float = 5.0, num_iter: int = 100, levels=1, *, warps: int = 3,
+def horn_schunck(I1, I2, alpha: float = 5.0, num_iter: int | None = None, levels=1, *, warps: int = 3,
                  median_size: int = 5, scale: float = 0.65, U0=None, V0=None, tol: float = 0.0,
-                 callback: Callable | None = None, dtype=np.float32, solver: str = "jacobi",
-                 omega: float = 1.8, fast_warp: bool = False):
+                 callback: Callable | None = None, dtype=np.float32, solver: str = "auto",
+                 omega: float = 1.8, fast_warp: bool | None = None):
     r"""Dense optical flow by the method of Horn & Schunck (1981), optionally coarse to fine.
 
     With ``levels=1`` this is the paper's method: the derivative estimates of
@@ -380,9 +389,12 @@ def horn_schunck(I1, I2, alpha: float = 5.0, num_iter: int = 100, levels=1, *, w
     coarsest, the flow of the level above is upsampled, and ``warps`` times: the second
     frame is warped by the current flow, the constraint is linearised around it
     (``I_t`` becomes ``I_2(x + w) - I_1(x) - ∇I · w``, derivatives by five-point central
-    differences averaged over the first and the warped frame), ``num_iter`` Jacobi
-    iterations refine the flow, and a ``median_size`` median filter removes outliers
-    (Sun, Roth & Black, 2010). Pixels warped outside the image get no data term.
+    differences averaged over the first and the warped frame), ``num_iter`` sweeps of the
+    solver refine the flow, and a ``median_size`` median filter removes outliers
+    (Sun, Roth & Black, 2010). Pixels warped outside the image get no data term. By default a
+    pyramid solves by SOR, 8 sweeps per warp, and warps by bicubic convolution: the same
+    energy as the Jacobi iteration, several times faster; ``solver="jacobi"`` (100 iterations
+    per warp by default, the cubic B-spline warp) is the scheme of notebook 04's exercises.
 
     Parameters
     ----------
@@ -394,8 +406,10 @@ def horn_schunck(I1, I2, alpha: float = 5.0, num_iter: int = 100, levels=1, *, w
         continuous energy's alpha is alpha / sqrt(3)). Larger is smoother.
         The default suits 8-bit frames; scale it with the intensity range
         (``alpha / 255`` for frames in [0, 1]).
-    num_iter : int
-        Jacobi iterations (per warp and level when ``levels > 1``), >= 0.
+    num_iter : int, optional
+        Iterations (per warp and level when ``levels > 1``), >= 0. By default 100 Jacobi
+        iterations, or 8 SOR sweeps on a pyramid (each warp starts from the flow of the last),
+        100 on one level.
     levels : int or "auto"
         Pyramid levels; 1 is the classic single-scale method. ``"auto"`` uses as many as
         keep the smaller side >= 16 pixels (:func:`pyramid_levels`).
@@ -420,8 +434,9 @@ def horn_schunck(I1, I2, alpha: float = 5.0, num_iter: int = 100, levels=1, *, w
         The precision of the iteration. float32 (the default) moves half the bytes, and
         the iteration is bound by memory traffic (``benchmarks/REPORT.md`` times both);
         its results differ from float64's by rounding only.
-    solver : {"jacobi", "sor"}
-        ``"jacobi"`` (the default) is the paper's iteration above. ``"sor"`` solves the same
+    solver : {"auto", "jacobi", "sor"}
+        ``"auto"`` (the default): ``"jacobi"`` on one level, ``"sor"`` on a pyramid.
+        ``"jacobi"`` is the paper's iteration above. ``"sor"`` solves the same
         equations, :math:`I_x (I_x u + I_y v + I_t) = \alpha^2 (\bar u - u)` and its twin in
         ``v``, by successive over-relaxation: the pixels in four colour classes (row and column
         parity, so that no two pixels of a class are neighbours), each class solved pixel by
@@ -430,10 +445,10 @@ def horn_schunck(I1, I2, alpha: float = 5.0, num_iter: int = 100, levels=1, *, w
         after each full sweep.
     omega : float
         The over-relaxation factor of ``solver="sor"``, in (0, 2); 1 is Gauss-Seidel.
-    fast_warp : bool
+    fast_warp : bool, optional
         ``levels > 1`` only: warp by ``cv2.remap``'s bicubic convolution instead of the cubic
         B-spline of :func:`~motionlab.flow.warp` (about ten times faster, slightly different
-        interpolation).
+        interpolation). By default with ``solver="sor"``, not with ``"jacobi"``.
 
     Returns
     -------
@@ -456,13 +471,13 @@ def horn_schunck(I1, I2, alpha: float = 5.0, num_iter: int = 100, levels=1, *, w
     Examples
     --------
     >>> U, V = horn_schunck(frame1, frame2)                     # doctest: +SKIP
-    >>> U, V = horn_schunck(frame1, frame2, levels="auto")      # large motions
+    >>> U, V = horn_schunck(frame1, frame2, levels="auto")      # large motions, by SOR
+    >>> U, V = horn_schunck(frame1, frame2, levels="auto", solver="jacobi")   # the notebook's scheme
     """
     I1 = as_float_image(I1, "I1")
     I2 = as_float_image(I2, "I2")
     same_shape(I1, I2, "I1", "I2")
     alpha = check_number(alpha, "alpha", low=0, low_inclusive=False)
-    num_iter = check_positive_int(num_iter, "num_iter", minimum=0)
     tol = check_number(tol, "tol", low=0)
     if isinstance(levels, str):
         if levels != "auto":
@@ -481,12 +496,13 @@ def horn_schunck(I1, I2, alpha: float = 5.0, num_iter: int = 100, levels=1, *, w
     U, V = _initial_flow(U0, V0, I1.shape)
     if levels == "auto":
         levels = pyramid_levels(I1.shape, scale=scale)
+    solver, num_iter, fast_warp = _solver_defaults(solver, num_iter, fast_warp, levels)
     if levels == 1:
         Ix, Iy, It = (d.astype(dtype) for d in hs_derivatives(I1, I2))
         U, V, _ = _solve(Ix, Iy, It, alpha, num_iter, U, V, tol, callback, solver, omega)
     else:
         level = partial(_warped_horn_schunck, alpha=alpha, num_iter=num_iter, warps=warps,
-                        median_size=median_size, tol=tol, solver=solver, omega=omega, fast_warp=bool(fast_warp),
+                        median_size=median_size, tol=tol, solver=solver, omega=omega, fast_warp=fast_warp,
                         arena=Arena())
         U, V = coarse_to_fine(I1.astype(dtype), I2.astype(dtype), level, levels - 1, scale,
                               U.astype(dtype), V.astype(dtype))
