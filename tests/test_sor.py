@@ -128,3 +128,27 @@ def test_the_arena_serves_arrays_larger_than_a_block():
     big.fill(1.0)
     small.fill(2.0)
     assert big.shape == (side, side) and float(big.min()) == 1.0 and not np.shares_memory(big, small)
+
+
+def test_a_level_never_reads_the_arena_memory_it_hands_out_again(monkeypatch):
+    """An over-deep pyramid repeats its 1x1 top level, whose flow ``coarse_to_fine`` passes on without resampling:
+    out of the arena. With every block overwritten (NaN) at each reset, the flows stay those of fresh memory."""
+    from motionlab.data import sequences
+    from motionlab.flow import horn_schunck, robust_horn_schunck
+
+    pair = sequences.translation(size=(16, 17), shift=(0.6, -0.4))
+    runs = [lambda: robust_horn_schunck(pair.frame1, pair.frame2, levels=8),
+            lambda: horn_schunck(pair.frame1, pair.frame2, levels=8),
+            lambda: horn_schunck(pair.frame1, pair.frame2, levels=8, solver="jacobi")]
+    fresh = [run() for run in runs]
+    reset = Arena.reset
+
+    def poisoned(self):
+        reset(self)
+        for block in self._blocks:
+            block.fill(255)                     # every float in it a NaN
+
+    monkeypatch.setattr(Arena, "reset", poisoned)
+    for run, (U_fresh, V_fresh) in zip(runs, fresh):
+        U, V = run()
+        assert np.array_equal(U, U_fresh) and np.array_equal(V, V_fresh)

@@ -1,10 +1,11 @@
 """Scratch arrays by name, carved out of a few large blocks, for solvers that warp again and again.
 
 One call of the robust Horn-Schunck at 640x480 uses about a hundred arrays of 1.2 MB. Made one by
-one, each fresh array is fresh memory that the kernel maps page by page on first touch: 4 kB per
-page fault, about 29,000 faults and a third of the solver's time. NumPy asks for huge pages for
-arrays above 4 MB, so the same memory carved out of blocks of 32 MB faults in 2 MB at a time, and a
-pyramid level that :meth:`Arena.reset` s the arena reuses the memory of the level before it.
+one, each fresh array is fresh memory, which the kernel maps page by page on first touch, 4 kB per
+page fault: tens of thousands of faults per call. NumPy asks for huge pages for arrays above 4 MB,
+so where transparent huge pages are enabled ("madvise" or "always") the same memory carved out of
+blocks of 32 MB faults in 2 MB at a time; and a pyramid level that :meth:`Arena.reset` s the arena
+reuses the memory of the level before it.
 """
 
 from __future__ import annotations

@@ -534,8 +534,9 @@ def _median(U, V, size, scratch=None):
 def _warped_horn_schunck(J1, J2, U, V, *, alpha, num_iter, warps, median_size, tol, solver="jacobi",
                          omega=1.0, fast_warp=False, arena=None):
     """The solver of one pyramid level: ``warps`` times, a warp, Jacobi iterations, a median filter. Its
-    arrays come from ``arena`` (reset first: the level before is done with it)."""
+    arrays come from ``arena`` (reset first: the level before is done with it, once its flow is copied out)."""
     arena = arena or Arena()
+    U, V = U.copy(), V.copy()
     arena.reset()
     scratch = _Scratch(J1.shape, arena)
     gradient1 = _gradient(J1, out=(scratch("first gradient", 0, dtype=J1.dtype), scratch("first gradient", 1, dtype=J1.dtype)))
@@ -741,7 +742,7 @@ def robust_horn_schunck(I1, I2, smoothness: float | None = None, *, epsilon: flo
         Warps at the finest level, >= 1 (default: ``warps``). That level, the image itself, takes
         more than half of the time; one warp there instead of three saves about a third of it,
         but with one weight update there the flow's discontinuities stay blurred (a larger error
-        at motion boundaries; ``benchmarks/REPORT.md`` measures both).
+        at motion boundaries).
     omega : float
         SOR's over-relaxation factor, in (0, 2).
     median_size : int
@@ -918,12 +919,13 @@ class _Scratch:
 def _robust_level(J1, J2, U, V, *, texture, sigma, structure_weight, lam, epsilon, data_epsilon, exponent, gamma,
                   warps, reweights, num_iter, omega, median_size, tol, arena):
     """One pyramid level of :func:`robust_horn_schunck`: the texture, then warps, weight updates, SOR sweeps,
-    a median. Its arrays come from ``arena``, reset first: the level before is done with it."""
+    a median. Its arrays come from ``arena``, reset first: the level before is done with it (its flow, which
+    ``coarse_to_fine`` passes on as it is when two levels have one shape, is copied out first)."""
+    U, V = U.astype(np.float32), V.astype(np.float32)
     arena.reset()
     scratch = _Scratch(J1.shape, arena)
     T1, T2 = _texture(J1, J2, texture, sigma)
     channels = [(T1, T2, 1.0)] + ([(J1, J2, structure_weight)] if texture and structure_weight else [])
-    U, V = U.astype(np.float32), V.astype(np.float32)
     sor = MulticolourSOR(U.shape, np.float32, _PAIRS, clamp=False, symmetric=True, arena=arena)
     system = arena("system", shape=(5, *J1.shape))           # A11, A12, A22, B1, B2, reused by every update
     for _ in range(warps):
