@@ -91,9 +91,10 @@ METHOD_LABELS = {
                  "gradients)",
     "LK pyramid": "motionlab `iterative_lucas_kanade(levels=3, iterations=3)` (window 15, Barron's gradients)",
     "HS 1 level": "motionlab `horn_schunck` (alpha 5, 100 iterations, 1 level)",
-    "HS pyramid": "motionlab `horn_schunck(levels='auto')` (3 warps per level, median 5)",
-    "HS robust": "motionlab `robust_horn_schunck` (its defaults, chosen by leave-one-out: see the Horn-Schunck "
-                 "section)",
+    "HS pyramid": "motionlab `horn_schunck(levels='auto')` (its defaults: SOR, 8 sweeps per warp, 3 warps per level, "
+                  "median 5)",
+    "HS robust": "motionlab `robust_horn_schunck` (its defaults, chosen in sample: the best grid point over these "
+                 "sequences and others; its held-out errors are in the leave-one-out table of the speed section)",
     "skimage ILK": "`skimage.registration.optical_flow_ilk` (defaults)",
     "skimage TV-L1": "`skimage.registration.optical_flow_tvl1` (defaults)",
     "cv2 Farneback": "`cv2.calcOpticalFlowFarneback` (0.5, 3, 15, 3, 5, 1.2)",
@@ -152,9 +153,13 @@ def _middlebury_files(folder: Path) -> list[tuple[str, list[Path], Path]]:
 
 def evaluate(cases, funcs) -> dict:
     """{sequence: {method: {epe, aae, density, seconds}}}; ``cases`` yields (name, f1, f2, truth, valid)."""
-    table = {}
+    table, sizes = {}, set()
     for name, f1, f2, truth, valid in cases:
         table[name] = {}
+        if np.shape(f1) not in sizes:         # the first call at a new size pays for its allocations: untimed
+            sizes.add(np.shape(f1))
+            for func in funcs.values():
+                func(f1, f2)
         for method, func in funcs.items():
             start = time.perf_counter()
             U, V = func(f1, f2)
@@ -181,7 +186,7 @@ def tables(table: dict, title: str) -> list[str]:
                 ("aae", "mean AAE, degrees (lower is better", 2, 1.0, np.nanmin),
                 ("density", "density, the share of pixels with known truth that get an estimate (higher is better",
                  2, 1.0, np.nanmax),
-                ("seconds", "time of one run after a warm-up, ms (lower is better", 1, 1e3, np.nanmin)]
+                ("seconds", "time of one run after a warm-up at the same size, ms (lower is better", 1, 1e3, np.nanmin)]
     for key, what, digits, scale, pick in measures:
         rows = []
         for sequence, results in table.items():
@@ -210,7 +215,8 @@ def verdict(table: dict, title: str) -> str:
         a, b = results[ours]["epe"], results[peer]["epe"]
         word = "better" if a < b else ("worse" if a > b else "equal")
         rows.append([sequence, f"{ours} {_fmt(a)}", f"{peer} {_fmt(b)}", f"ours {word} ({a / b:.2f}x the peer's EPE)"])
-    return (f"{title}: our best against the best peer, by mean EPE (px)\n\n"
+    return (f"{title}: our best against the best peer, by mean EPE (px). HS robust's errors are in sample: its "
+            "defaults were chosen on these sequences among others (held out, the leave-one-out table)\n\n"
             + harness.md_table(["sequence", f"ours (best of {len(OURS)})", "best peer", "verdict"], rows, "llll"))
 
 
@@ -266,11 +272,13 @@ def rows(quick: bool = False, middlebury_dir: str | None = None) -> dict:
     blocks.append(verdict(table, "Generated sequences and stereo_motorcycle"))
     sinusoid = next((r for name, r in table.items() if name.startswith("Sinusoid")), None)
     if sinusoid and sinusoid["HS pyramid"]["epe"] > 1.0:
-        notes.append("On Sinusoid 1 the coarse-to-fine methods that start from a downsampled pair (our HS pyramid, "
-                     "ILK, TV-L1, DIS) fail: the pattern is periodic with a 6-pixel wavelength, which at half "
-                     "resolution is 3 pixels, so the coarse levels see an aliased pattern and hand a wrong flow "
-                     "down. The single-level methods are not misled (Barron et al. report single-scale results "
-                     "there too); Farneback, although it uses a pyramid, is not misled either.")
+        notes.append("On Sinusoid 1 most coarse-to-fine methods fail (our HS pyramid, ILK, TV-L1, DIS): the pattern "
+                     "is periodic with a 6-pixel wavelength, which a few levels down (0.65 per level for ours, half "
+                     "for the others) is below 2 pixels, so the coarse levels see an aliased pattern and hand a wrong "
+                     "flow down. The single-level methods are not misled (Barron et al. report single-scale results "
+                     "there too), nor is Farneback. Nor is HS robust in sample; held out, the leave-one-out picks "
+                     "another grid point for this sequence (a larger epsilon), and it fails too (the leave-one-out "
+                     "table).")
 
     folder = Path(middlebury_dir) if middlebury_dir else DEFAULT_MIDDLEBURY
     if middlebury_dir and not folder.is_dir():

@@ -7,11 +7,11 @@ Run by hand (not a test): ``.venv/bin/python benchmarks/bench_horn_schunck.py [-
    640x480 pair (Middlebury Grove2, or a generated pair without the data), against
    ``cv2.calcOpticalFlowFarneback`` (its usual parameters) on the same pair, their runs interleaved
    (target: at most 5x Farneback's time).
-2. Per Middlebury training pair: ``robust_horn_schunck`` (its defaults), the quadratic pyramid
-   ``horn_schunck(levels="auto")`` (its defaults, the Jacobi iteration) and the same with the fast
-   options (``solver="sor"``, ``fast_warp=True``, :data:`FAST_QUADRATIC`), against
-   ``cv2.DISOpticalFlow`` (medium preset), their runs interleaved, as ratios to DIS's time
-   (targets: at most 10x).
+2. Per Middlebury training pair: ``robust_horn_schunck`` (its defaults, and with ``finest_warps=1``),
+   the quadratic pyramid ``horn_schunck(levels="auto")`` (its defaults: SOR, 8 sweeps per warp, the
+   cv2.remap warp) and the same with ``solver="jacobi"`` (100 iterations per warp, the B-spline warp:
+   notebook 04's scheme), against ``cv2.DISOpticalFlow`` (medium preset), their runs interleaved, as
+   ratios to DIS's time (targets: at most 10x).
 3. Leave-one-out: a small grid of ``robust_horn_schunck``'s parameters (:data:`GRID`) is run on
    Middlebury's 8 training sequences, the generated sequences of ``bench_accuracy.py`` and notebook
    04's occlusion and lighting scenes; for each sequence, the grid point with the lowest mean EPE
@@ -20,7 +20,7 @@ Run by hand (not a test): ``.venv/bin/python benchmarks/bench_horn_schunck.py [-
    tuning) on the same sequences. OpenCV's TV-L1 (``cv2.optflow``) is not in the installed
    opencv-python-headless; skimage's TV-L1 stands in.
 4. Contrast invariance: the flow of ``(c I1, c I2)`` against that of ``(I1, I2)`` for
-   c in {0.25, 0.5, 2, 4}, as the mean EPE between the two flows over the mean flow magnitude.
+   c in :data:`CONTRASTS`, as the mean EPE between the two flows over the mean flow magnitude.
 """
 
 from __future__ import annotations
@@ -30,6 +30,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from scipy import ndimage
 
 import _harness as harness
 import bench_accuracy as accuracy
@@ -39,10 +40,12 @@ from motionlab.flow.horn_schunck import ROBUST_DEFAULTS
 
 DATA = Path(os.environ.get("MIDDLEBURY_DIR", accuracy.DEFAULT_MIDDLEBURY))
 
-#: The quadratic pyramid's fast options: the same energy, SOR instead of Jacobi, the cv2.remap warp.
-FAST_QUADRATIC = dict(levels="auto", solver="sor", omega=1.8, num_iter=8, fast_warp=True)
+#: The quadratic pyramid as notebook 04 runs it: the Jacobi iteration, 100 per warp, the B-spline warp.
+JACOBI_QUADRATIC = dict(levels="auto", solver="jacobi")
 #: The robust variant's speed option: one warp (one weight update) at the finest level.
 FAST_ROBUST = dict(finest_warps=1)
+#: The contrast factors: the issue's powers of two (exact in floating point) and two that are not.
+CONTRASTS = (0.25, 0.3, 0.5, 2.0, 3.7, 4.0)
 
 #: The leave-one-out grid: each point overrides ROBUST_DEFAULTS. A first exploration (on the same sequences, so
 #: this grid is itself chosen in sample) found the pyramid scale 0.5 worse than 0.65, epsilon 0.1 and
@@ -118,7 +121,7 @@ def loo_table(quick: bool = False):
                           for _, f1, f2, truth, valid in the_cases])
     names = [c[0] for c in the_cases]
     headers = ["sequence", "robust, LOO (held out)", "point chosen without it", "robust, defaults",
-               "HS pyramid"] + PEERS
+               "HS pyramid (defaults)"] + PEERS
     rows = []
     for k, name in enumerate(names):
         rows.append([name, f"{held_out[k]:.3f}", _describe(grid[chosen[k]]), f"{defaults[k]:.3f}",
@@ -150,7 +153,7 @@ def loo_table(quick: bool = False):
         targets.append(harness.target("robust HS: Middlebury training mean EPE <= 0.374 (issue 24)",
                                       "mean EPE over the 8 training pairs <= 0.374",
                                       f"{mean:.3f} px at the defaults (LOO {held_out[middlebury].mean():.3f}; "
-                                      f"quadratic pyramid {quadratic[middlebury].mean():.3f})"
+                                      f"quadratic pyramid, its defaults, {quadratic[middlebury].mean():.3f})"
                                       + (" (quick)" if quick else ""), mean <= 0.374))
     return table, targets
 
@@ -162,7 +165,7 @@ def contrast_table(quick: bool = False):
         f = [cv2.imread(str(DATA / "other-data" / "RubberWhale" / f"frame1{k}.png"), cv2.IMREAD_GRAYSCALE)
              for k in (0, 1)]
         pairs.append(("Middlebury RubberWhale", type("P", (), dict(frame1=f[0], frame2=f[1]))))
-    factors = (0.25, 0.5, 2.0, 4.0)
+    factors = CONTRASTS
     methods = {"robust_horn_schunck": robust_horn_schunck,
                "horn_schunck(levels='auto')": lambda a, b: horn_schunck(a, b, levels="auto")}
     rows, worst = [], 0.0
@@ -180,14 +183,25 @@ def contrast_table(quick: bool = False):
             rows.append([label, name] + [f"{x:.2e}" for x in changes])
     table = ("Contrast invariance: the flow of (c I1, c I2) against that of (I1, I2), mean EPE between the two "
              "flows / mean flow magnitude (the test `tests/test_horn_schunck.py` asserts < 1% for the robust "
-             "variant)\n\n" + harness.md_table(["pair", "method"] + [f"c = {c:g}" for c in factors], rows, "llrrrr"))
+             "variant)\n\n" + harness.md_table(["pair", "method"] + [f"c = {c:g}" for c in factors], rows, "ll" + "r" * len(factors)))
     target = harness.target("robust HS: contrast invariance (issue 24)",
-                            "relative flow change < 1% for c in {0.25, 0.5, 2, 4}", f"at most {worst:.1e}",
+                            f"relative flow change < 1% for c in {{{', '.join(f'{c:g}' for c in factors)}}}",
+                            f"at most {worst:.1e}",
                             worst < 0.01)
     return table, target
 
 
-KEYS = ("dis", "robust", "robust_fast", "quadratic", "fast")
+KEYS = ("dis", "robust", "robust_fast", "quadratic", "jacobi")
+
+
+def boundary_errors() -> dict:
+    """Mean EPE within 4 px of the edge of notebook 04's occlusion scene (the moving square), robust HS at its
+    defaults and with finest_warps=1."""
+    pair = sequences.moving_square()
+    square = np.hypot(pair.flow[..., 0], pair.flow[..., 1]) > 0
+    edge = pair.valid & ndimage.binary_dilation(square, iterations=4) & ~ndimage.binary_erosion(square, iterations=4)
+    return {label: _epe(*robust_horn_schunck(pair.frame1, pair.frame2, **options), pair.flow, edge)
+            for label, options in (("defaults", {}), ("finest_warps=1", FAST_ROBUST))}
 
 
 def middlebury_speed(repeat: int, quick: bool = False):
@@ -197,14 +211,14 @@ def middlebury_speed(repeat: int, quick: bool = False):
         pair = sequences.translation(size=(480, 640), shift=(2.6, 1.3), quantize=True)
         found = [("generated translation", pair.frame1, pair.frame2, None)]
     dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM)
-    totals = dict(robust=0.0, robust_fast=0.0, quadratic=0.0, fast=0.0, dis=0.0)
+    totals = dict.fromkeys(KEYS, 0.0)
     speed, rows = [], []
     for name, f1, f2, _ in found:
         contenders = {"dis": lambda: dis.calc(f1, f2, None),
                       "robust": lambda: robust_horn_schunck(f1, f2),
                       "robust_fast": lambda: robust_horn_schunck(f1, f2, **FAST_ROBUST),
                       "quadratic": lambda: horn_schunck(f1, f2, levels="auto"),
-                      "fast": lambda: horn_schunck(f1, f2, **FAST_QUADRATIC)}
+                      "jacobi": lambda: horn_schunck(f1, f2, **JACOBI_QUADRATIC)}
         timings, _ = harness.race(contenders, repeat=repeat)
         for key in totals:
             totals[key] += timings[key].median
@@ -216,32 +230,37 @@ def middlebury_speed(repeat: int, quick: bool = False):
                     + [f"{timings[k].median / timings['dis'].median:.1f}x" for k in KEYS[1:]])
     rows.append(["**total**"] + [harness.ms(totals[k]) for k in KEYS]
                 + [f"**{totals[k] / totals['dis']:.1f}x**" for k in KEYS[1:]])
-    fast = ", ".join(f"{k}={v!r}" for k, v in FAST_QUADRATIC.items())
     table = ("Horn-Schunck against DIS medium per Middlebury pair (median of the interleaved runs, ms; ratio = our "
-             f"time / DIS's). 'quadratic' is `horn_schunck(levels='auto')` (Jacobi, 100 iterations); 'fast' is "
-             f"`horn_schunck({fast})`, the same energy by SOR; 'robust, 1 fine warp' is `robust_horn_schunck(finest_warps=1)`"
-             f"\n\n" + harness.md_table(["pair", "DIS ms", "robust ms", "robust, 1 fine warp ms", "quadratic ms", "fast ms",
-                                         "robust / DIS", "robust, 1 fine warp / DIS", "quadratic / DIS", "fast / DIS"],
-                                        rows, "lrrrrrrrrr"))
+             "time / DIS's). 'quadratic' is `horn_schunck(levels='auto')`, its defaults (SOR, 8 sweeps per warp, "
+             "the cv2.remap warp); 'Jacobi' is `horn_schunck(levels='auto', solver='jacobi')` (100 iterations per "
+             "warp, the B-spline warp: notebook 04's scheme); 'robust, 1 fine warp' is "
+             "`robust_horn_schunck(finest_warps=1)`\n\n"
+             + harness.md_table(["pair", "DIS ms", "robust ms", "robust, 1 fine warp ms", "quadratic ms", "Jacobi ms",
+                                 "robust / DIS", "robust, 1 fine warp / DIS", "quadratic / DIS", "Jacobi / DIS"],
+                                rows, "lrrrrrrrrr"))
+
     def epes(method, options):
         return [_epe(*method(f1, f2, **options), truth, None) for _, f1, f2, truth in found if truth is not None]
 
-    fast_epe, robust_fast_epe = epes(horn_schunck, FAST_QUADRATIC), epes(robust_horn_schunck, FAST_ROBUST)
+    quadratic_epe, jacobi_epe = epes(horn_schunck, dict(levels="auto")), epes(horn_schunck, JACOBI_QUADRATIC)
+    robust_fast_epe = epes(robust_horn_schunck, FAST_ROBUST)
+    edge = boundary_errors()
     targets = [harness.target("robust HS <= 10x DIS medium's time per Middlebury pair (issue 24)",
                               "total robust time / total DIS time <= 10 (defaults)",
                               f"{totals['robust'] / totals['dis']:.1f}x; with finest_warps=1 "
                               f"{totals['robust_fast'] / totals['dis']:.1f}x"
-                              + (f" (its Middlebury mean EPE {np.mean(robust_fast_epe):.3f} px, and blurrier motion "
-                                 "boundaries)" if robust_fast_epe else ""),
+                              + (f" (its Middlebury mean EPE {np.mean(robust_fast_epe):.3f} px" if robust_fast_epe
+                                 else " (") + f"; within 4 px of the occlusion scene's edge {edge['finest_warps=1']:.3f} "
+                              f"against {edge['defaults']:.3f} px at the defaults)",
                               totals["robust"] / totals["dis"] <= 10),
                harness.target("quadratic HS pyramid <= 10x DIS medium's time per Middlebury pair (issue 24)",
-                              "total time / DIS's <= 10 (defaults; the fast options)",
-                              f"defaults {totals['quadratic'] / totals['dis']:.1f}x; fast options "
-                              f"{totals['fast'] / totals['dis']:.1f}x"
-                              + (f" (their Middlebury mean EPE {np.mean(fast_epe):.3f} px)" if fast_epe else ""),
-                              totals["fast"] / totals["dis"] <= 10,
-                              "the defaults stay the notebook's Jacobi path"
-                              + ("; the fast options meet it" if totals["fast"] / totals["dis"] <= 10 else ""))]
+                              "total time / DIS's <= 10 (defaults)",
+                              f"defaults (SOR) {totals['quadratic'] / totals['dis']:.1f}x"
+                              + (f", Middlebury mean EPE {np.mean(quadratic_epe):.3f} px" if quadratic_epe else "")
+                              + f"; solver='jacobi' {totals['jacobi'] / totals['dis']:.1f}x"
+                              + (f", {np.mean(jacobi_epe):.3f} px" if jacobi_epe else ""),
+                              totals["quadratic"] / totals["dis"] <= 10,
+                              "solver='jacobi', notebook 04's scheme, is not held to it")]
     return speed, table, targets
 
 

@@ -484,7 +484,7 @@ def test_robust_survives_notebook_04s_lighting_change():
     assert robust < 0.2 < 2.0 < quadratic
 
 
-@pytest.mark.parametrize("c", [0.25, 0.5, 2.0, 4.0])
+@pytest.mark.parametrize("c", [0.25, 0.3, 0.5, 2.0, 3.7, 4.0])   # powers of two scale exactly; 0.3 and 3.7 do not
 def test_robust_flow_is_invariant_to_the_frames_contrast(c):
     """Both frames times c: the flow changes by < 1% (mean EPE between the flows / mean magnitude);
     the quadratic pyramid's alpha is in grey levels, and its flow does change."""
