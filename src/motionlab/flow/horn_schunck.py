@@ -26,8 +26,8 @@ linearised around the current flow, so displacements of many pixels are found), 
 median filter on the flow after each warp. The pyramid, the warp and the derivatives come
 from the module the flow methods share, :mod:`motionlab.flow._coarse_to_fine`.
 
-Beyond the paper: ``solver="sor"`` solves the same equations by successive over-relaxation
-(the same fixed point in several times fewer sweeps), and :func:`robust_horn_schunck`
+Beyond the paper: ``solver="sor"``, the default on a pyramid, solves the same equations by
+successive over-relaxation (the same fixed point in several times fewer sweeps), and :func:`robust_horn_schunck`
 replaces the two quadratic penalties by Charbonnier's, the robust estimation of Black &
 Anandan (1996), solved by lagged diffusivity as in Brox et al. (2004) and Sun, Roth & Black
 (2010, 2014), with a gradient-constancy data term and contrast-normalised frames.
