@@ -516,8 +516,8 @@ def _gradient(image, out=(None, None)):
     return tuple(five_point_derivative(image, axis, "replicate", out=o) for axis, o in zip((1, 0), out))
 
 
-def _median(U, V, size, scratch=None):
-    """Both components through a ``size`` median filter (into ``scratch``'s arrays if given).
+def _median(U, V, size, scratch):
+    """Both components through a ``size`` median filter, into ``scratch``'s arrays.
 
     One cv2.medianBlur of the two-channel image (it filters the channels apart) takes little more
     than half the time of two.
@@ -525,17 +525,14 @@ def _median(U, V, size, scratch=None):
     if size == 1:
         return U, V
     pair = [U.astype(np.float32, copy=False), V.astype(np.float32, copy=False)]
-    if scratch is None:
-        return tuple(x.astype(U.dtype, copy=False) for x in cv2.split(cv2.medianBlur(cv2.merge(pair), size)))
     both = cv2.medianBlur(cv2.merge(pair, scratch("pair", channels=2)), size, scratch("median", channels=2))
     return tuple(cv2.extractChannel(both, k, scratch("flow", k)).astype(U.dtype, copy=False) for k in (0, 1))
 
 
 def _warped_horn_schunck(J1, J2, U, V, *, alpha, num_iter, warps, median_size, tol, solver="jacobi",
-                         omega=1.0, fast_warp=False, arena=None):
+                         omega=1.0, fast_warp=False, arena):
     """The solver of one pyramid level: ``warps`` times, a warp, Jacobi iterations, a median filter. Its
     arrays come from ``arena`` (reset first: the level before is done with it, once its flow is copied out)."""
-    arena = arena or Arena()
     U, V = U.copy(), V.copy()
     arena.reset()
     scratch = _Scratch(J1.shape, arena)
@@ -547,13 +544,12 @@ def _warped_horn_schunck(J1, J2, U, V, *, alpha, num_iter, warps, median_size, t
     return U, V
 
 
-def _inside(shape, U, V, scratch=None):
+def _inside(shape, U, V, scratch):
     """Pixels whose warped position stays inside the image: 1 there, 0 elsewhere (``U``'s dtype).
 
     ``0 <= x + U <= W - 1`` is tested as ``-x <= U <= W - 1 - x``: exact, where the sum in ``U``'s
     precision would round.
     """
-    scratch = scratch or _Scratch(shape)
     inside, test = scratch("inside", dtype=bool), scratch("inside, test", dtype=bool)
     inside.fill(True)
     for F, grid in ((U, np.arange(shape[1], dtype=U.dtype)[None, :]), (V, np.arange(shape[0], dtype=V.dtype)[:, None])):
@@ -564,8 +560,7 @@ def _inside(shape, U, V, scratch=None):
     return mask
 
 
-def _warp_step(J1, J2, gradient1, U, V, alpha, num_iter, tol, solver="jacobi", omega=1.0, fast_warp=False, sor=None,
-               scratch=None):
+def _warp_step(J1, J2, gradient1, U, V, alpha, num_iter, tol, solver, omega, fast_warp, sor, scratch):
     """One warp: linearise brightness constancy around (U, V) and iterate on the whole flow.
 
     With ``J2w = J2(x + U, y + V)``, the constraint for the flow ``(u, v)`` is
@@ -573,7 +568,6 @@ def _warp_step(J1, J2, gradient1, U, V, alpha, num_iter, tol, solver="jacobi", o
     ``It = J2w - J1 - Ix U - Iy V``, so the same Jacobi update applies to ``(u, v)``,
     and the smoothness term acts on the whole flow, not on the increment.
     """
-    scratch = scratch or _Scratch(J1.shape)
     array = partial(scratch, dtype=J1.dtype)
     if fast_warp:
         J2w = remap_cubic(J2, U, V, coordinates=(scratch("x"), scratch("y"))).astype(J2.dtype, copy=False)
@@ -867,9 +861,8 @@ def _edge_weights(U, V, epsilon, exponent, lam, scratch):
     return coefficients
 
 
-def _hessian(g, out=None):
-    """Ixx, Ixy, Iyy from the gradient (Ix, Iy) (into the three arrays ``out`` if given)."""
-    out = out or (None, None, None)
+def _hessian(g, out):
+    """Ixx, Ixy, Iyy from the gradient (Ix, Iy), into the three arrays ``out``."""
     return (five_point_derivative(g[0], axis=1, border="replicate", out=out[0]),
             five_point_derivative(g[0], axis=0, border="replicate", out=out[1]),
             five_point_derivative(g[1], axis=0, border="replicate", out=out[2]))
